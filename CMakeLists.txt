@@ -1,0 +1,46 @@
+cmake_minimum_required(VERSION 3.25)
+project(motionstyle VERSION 0.1.0 LANGUAGES CXX)
+
+# Release unless the caller says otherwise: speed is part of correctness here.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MOTIONSTYLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MOTIONSTYLE_NATIVE "Optimise for this machine's CPU (-march=native); turn off for portable binaries" ON)
+option(MOTIONSTYLE_BUILD_TESTS "Build the unit tests" ON)
+option(MOTIONSTYLE_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(MOTIONSTYLE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+add_compile_options(-Wall -Wextra)
+if(MOTIONSTYLE_NATIVE)
+  add_compile_options(-march=native)
+endif()
+if(MOTIONSTYLE_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(OpenMP REQUIRED)
+find_package(absl REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# Where the bundled default model lives; programs fall back to it when --model is absent.
+set(MOTIONSTYLE_DEFAULT_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/models/default.safetensors"
+    CACHE FILEPATH "Model loaded when no --model is given")
+
+add_subdirectory(engine)
+
+if(MOTIONSTYLE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MOTIONSTYLE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,8 @@
+# One Google Benchmark program per bench/*_bench.cc; bench/RESULTS.md records what they print.
+find_package(benchmark REQUIRED)
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(source ${bench_sources})
+  get_filename_component(name ${source} NAME_WE)
+  add_executable(${name} ${source})
+  target_link_libraries(${name} PRIVATE motionstyle_engine benchmark::benchmark)
+endforeach()

@@ -1,0 +1,44 @@
+#!/usr/bin/env bash
+# The one list of the Debian 12 packages motionstyle needs to build, test and run.
+# The README, .ci/run and the Dockerfile all call this script; add a package here and nowhere else.
+#
+#   deploy/install-deps.sh            build + test + benchmark dependencies (developer machine, CI)
+#   deploy/install-deps.sh --runtime  only the shared libraries the installed programs load
+set -euo pipefail
+
+build_packages=(
+  build-essential cmake pkg-config git
+  libeigen3-dev            # linear algebra for the engine
+  nlohmann-json3-dev       # JSON header of the model file (safetensors layout)
+  libcli11-dev             # command lines with --help
+  libgtest-dev             # unit tests
+  libbenchmark-dev         # benchmarks (bench/)
+  clang-14 libclang-rt-14-dev  # libFuzzer for the BVH reader's fuzz target
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
+  prometheus-cpp-dev libspdlog-dev
+)
+runtime_packages=(
+  libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10
+  libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0
+)
+
+if [ "${1:-}" = "--runtime" ]; then
+  packages=("${runtime_packages[@]}")
+else
+  packages=("${build_packages[@]}")
+fi
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

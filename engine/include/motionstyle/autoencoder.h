@@ -1,0 +1,57 @@
+// The tied-weight 1-D convolutional autoencoder of METHOD.md, on normalised features.
+//
+//   encoder: h = relu(conv_K(x; W1) + b1)          pose_dim -> hidden, kernel K, same padding
+//            z = relu(h W2^T + b2)                 hidden -> latent, kernel 1
+//   decoder: u = relu((z - b2) W2)                 the kernel-1 layer transposed
+//            y = conv_K^T(u - b1; W1)              the kernel-K layer transposed
+//
+// Sequences are row-major frames x channels matrices; frames outside a sequence are zero
+// (same padding), so each sequence is processed as if alone.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace motionstyle {
+
+using RowMatrixXf = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct AutoencoderShape {
+  int pose_dim = 0;
+  int hidden = 256;
+  int latent = 32;
+  int kernel = 15;  // odd
+};
+
+// The four tensors. w1 column k * pose_dim + d is the weight of input channel d at tap k,
+// where tap k reads frame t + k - kernel / 2.
+struct AutoencoderWeights {
+  RowMatrixXf w1;        // hidden x (kernel * pose_dim)
+  Eigen::VectorXf b1;    // hidden
+  RowMatrixXf w2;        // latent x hidden
+  Eigen::VectorXf b2;    // latent
+
+  // Zero tensors of the sizes `shape` asks for.
+  static AutoencoderWeights Zeros(const AutoencoderShape& shape);
+  // He-style random initialisation, deterministic for `seed`.
+  static AutoencoderWeights Random(const AutoencoderShape& shape, unsigned long long seed);
+  AutoencoderShape shape() const;
+};
+
+// Encodes a sequence (frames x pose_dim, normalised) to latents (frames x latent).
+RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x);
+
+// Decodes latents (frames x latent) to normalised features (frames x pose_dim).
+RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z);
+
+// Mean squared reconstruction error of Decode(Encode(x)) against x over every frame and
+// channel of every sequence in `batch` (sequences may differ in length), and its gradient
+// with respect to every weight (tied weights get the sum of both uses), added into *grad
+// after it is zeroed. Deterministic: the same inputs give bit-identical results for a given
+// number of threads.
+float ReconstructionLossAndGradient(const AutoencoderWeights& w,
+                                    const std::vector<const RowMatrixXf*>& batch,
+                                    AutoencoderWeights* grad);
+
+}  // namespace motionstyle

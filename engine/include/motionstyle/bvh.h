@@ -1,0 +1,75 @@
+// BVH motion files as animators export them: the hierarchy and the raw channel values.
+//
+// This layer keeps the file's own numbers (channel order, Euler angles in degrees) so that
+// reading and writing a file round-trips; clip.h turns it into rotations.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+
+namespace motionstyle {
+
+// One BVH channel. Positions are in the file's length unit, rotations in degrees.
+enum class Channel { kXposition, kYposition, kZposition, kXrotation, kYrotation, kZrotation };
+
+// "Xposition", "Zrotation", ...: the names BVH files use.
+std::string_view ChannelName(Channel channel);
+
+struct BvhJoint {
+  std::string name;
+  int parent = -1;                    // index into Bvh::joints; -1 for the root
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  std::vector<Channel> channels;      // in file order (any order, any subset)
+  bool has_end_site = false;          // an "End Site" block closes this joint
+  Eigen::Vector3d end_site_offset = Eigen::Vector3d::Zero();
+};
+
+using MotionMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct Bvh {
+  std::vector<BvhJoint> joints;       // depth-first file order: a parent precedes its children
+  double frame_time = 0;              // seconds per frame, > 0
+  MotionMatrix motion;                // frames x (sum of channels), in file order
+
+  int num_frames() const { return static_cast<int>(motion.rows()); }
+  int num_channels() const { return static_cast<int>(motion.cols()); }
+  // Column of joint `joint`'s first channel in `motion`.
+  int first_channel(int joint) const;
+};
+
+// What the reader accepts. Going over a limit is an error that names the limit, never an
+// allocation that takes the machine down.
+struct BvhLimits {
+  std::size_t max_bytes = std::size_t{512} << 20;  // 512 MiB of text
+  int max_frames = 2'000'000;
+  int max_joints = 1024;                           // joints plus end sites
+};
+
+// Parses BVH text. `source_name` names the input in errors, which have the form
+// "<source_name>:<line>: expected <what>, got <what>" (status INVALID_ARGUMENT, or
+// OUT_OF_RANGE for a limit). Accepts LF or CRLF, tabs and any whitespace, exponent
+// notation, any hierarchy depth and any channels per joint. Rejects unbalanced braces,
+// unknown channel names, duplicate joint names, a missing MOTION section, Frame Time <= 0,
+// motion lines with the wrong number of values, non-numeric, NaN or infinite values, and a
+// Frames: count that disagrees with the motion lines.
+absl::StatusOr<Bvh> ParseBvh(std::string_view text, std::string_view source_name = "<memory>",
+                             const BvhLimits& limits = {});
+
+// Reads and parses a file; errors name the path.
+absl::StatusOr<Bvh> ReadBvhFile(const std::string& path, const BvhLimits& limits = {});
+
+// BVH text of `bvh` (tabs, LF, enough digits that ParseBvh gives the values back within 1e-6
+// relative). `bvh` must be well formed (as ParseBvh returns it).
+std::string FormatBvh(const Bvh& bvh);
+
+// Writes FormatBvh(bvh) to `path` (through a temporary file and a rename).
+absl::Status WriteBvhFile(const Bvh& bvh, const std::string& path);
+
+}  // namespace motionstyle

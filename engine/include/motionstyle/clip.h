@@ -1,0 +1,56 @@
+// A clip: a skeleton moving over time as local rotations and translations.
+//
+// This is the engine's motion type between the BVH layer and the features. Every joint has a
+// rotation and a translation per frame; a joint without position channels keeps its offset.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/rotation.h"
+#include "motionstyle/skeleton.h"
+
+namespace motionstyle {
+
+struct Clip {
+  Skeleton skeleton;
+  double frame_rate = 30;                 // frames per second
+  int num_frames = 0;
+  std::vector<Quat> rotations;            // num_frames * num_joints, frame-major, local
+  std::vector<Vec3> translations;         // num_frames * num_joints, frame-major, local
+
+  int num_joints() const { return skeleton.num_joints(); }
+  Quat& rotation(int frame, int joint) { return rotations[Index(frame, joint)]; }
+  const Quat& rotation(int frame, int joint) const { return rotations[Index(frame, joint)]; }
+  Vec3& translation(int frame, int joint) { return translations[Index(frame, joint)]; }
+  const Vec3& translation(int frame, int joint) const { return translations[Index(frame, joint)]; }
+
+ private:
+  std::size_t Index(int frame, int joint) const {
+    return static_cast<std::size_t>(frame) * skeleton.names.size() + joint;
+  }
+};
+
+// A clip with `frames` frames of the rest pose (identity rotations, offsets as translations).
+Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate);
+
+// Rotations and translations from a parsed BVH. A joint's rotation is the product of its
+// rotation channels in file order; its translation is its position channels where it has them
+// (BVH exporters write absolute local positions there) and its offset otherwise.
+absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh);
+
+// BVH of `clip` with the channel layout of `layout` (same joints, in the same order): Euler
+// angles are decomposed in each joint's channel order, continuous over time. A joint with
+// rotation channels must have all three distinct axes.
+absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout);
+
+// World positions of every joint in every frame: num_frames * num_joints, frame-major.
+std::vector<Vec3> WorldPositions(const Clip& clip);
+
+// The clip resampled to `frame_rate` (slerp of rotations, linear translations), covering the
+// same duration: frame i of the result is at time i / frame_rate, for every such time not past
+// the last frame.
+Clip Resample(const Clip& clip, double frame_rate);
+
+}  // namespace motionstyle

@@ -1,0 +1,47 @@
+// Rotations: Euler angles in any order <-> unit quaternion <-> exponential map.
+//
+// Conventions (the BVH ones): a rotation maps a vector from a joint's local frame into its
+// parent's frame; Euler channels listed as "Zrotation Xrotation Yrotation" compose as
+// R = Rz(z) * Rx(x) * Ry(y). Angles here are radians; bvh.h keeps the file's degrees.
+#pragma once
+
+#include <array>
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+namespace motionstyle {
+
+using Vec3 = Eigen::Vector3d;
+using Quat = Eigen::Quaterniond;
+
+// An axis of rotation: 0 = X, 1 = Y, 2 = Z.
+using EulerOrder = std::array<int, 3>;  // three distinct axes, outermost first
+
+// Product of elemental rotations: Raxis0(angles[0]) * Raxis1(angles[1]) * Raxis2(angles[2]).
+Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order);
+
+// Angles whose QuatFromEuler is q. The middle angle lies in [-pi/2, pi/2] for Tait-Bryan
+// orders; at gimbal lock any valid decomposition is returned. When `near` is given, each
+// solution's equivalent closest to `near` (adding multiples of 2 pi, and the alternative
+// solution of the decomposition) is chosen, so angle curves stay continuous.
+Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order);
+Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near);
+
+// Exponential map: rotation axis times angle (radians). ExpMapFromQuat returns the vector of
+// length in [0, pi]; QuatFromExpMap accepts any vector (lengths beyond pi wrap).
+Vec3 ExpMapFromQuat(const Quat& q);
+Quat QuatFromExpMap(const Vec3& v);
+
+// The exponential map of q closest to `previous` among all its equivalents
+// (v + 2 pi k v/|v|, for any integer k, and the -q branch): keeps exp-maps continuous over
+// time across the pi boundary.
+Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous);
+
+// q or -q, whichever is closer to `previous` (same rotation; continuous for interpolation).
+Quat QuatCloseTo(const Quat& q, const Quat& previous);
+
+// Rotation about `up` by `angle` radians.
+Quat QuatFromAxisAngle(const Vec3& axis, double angle);
+
+}  // namespace motionstyle

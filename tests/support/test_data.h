@@ -1,0 +1,27 @@
+// Where tests find the real motion capture, and how they skip without it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace motionstyle::testing {
+
+// The data folder: $MOTIONSTYLE_DATA, or ../shared/data beside the checkout.
+std::string DataDir();
+
+// True when DataDir() holds the bandai folders.
+bool HaveRealData();
+
+// Every *.bvh file below DataDir()/bandai/<subfolder>, sorted by name.
+std::vector<std::string> RealBvhFiles(const std::string& subfolder);
+
+}  // namespace motionstyle::testing
+
+// Skips the current test, with a message that says how to run it, when the data is absent.
+#define MOTIONSTYLE_REQUIRE_REAL_DATA()                                                  \
+  do {                                                                                   \
+    if (!::motionstyle::testing::HaveRealData())                                         \
+      GTEST_SKIP() << "real motion capture not found at '"                               \
+                   << ::motionstyle::testing::DataDir()                                  \
+                   << "': set MOTIONSTYLE_DATA to the shared data folder to run this test"; \
+  } while (0)
