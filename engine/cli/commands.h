@@ -1,0 +1,13 @@
+// The `motionstyle` command line: one function per subcommand, each adding itself to the app.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace motionstyle::cli {
+
+void AddInfoCommand(CLI::App& app);
+void AddReconstructCommand(CLI::App& app);
+void AddEvalReconstructionCommand(CLI::App& app);
+void AddTrainCommand(CLI::App& app);
+
+}  // namespace motionstyle::cli

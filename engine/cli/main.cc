@@ -1,0 +1,15 @@
+// motionstyle: the engine's tools (model info, reconstruction, evaluation, training).
+#include <Eigen/Core>
+
+#include "commands.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"motionstyle: zero-shot motion style transfer engine tools"};
+  app.require_subcommand(1);
+  motionstyle::cli::AddInfoCommand(app);
+  motionstyle::cli::AddReconstructCommand(app);
+  motionstyle::cli::AddEvalReconstructionCommand(app);
+  motionstyle::cli::AddTrainCommand(app);
+  CLI11_PARSE(app, argc, argv);
+  return 0;
+}

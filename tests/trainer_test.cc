@@ -1,0 +1,126 @@
+// A short training run on generated walks: the loss falls, runs repeat for a seed, a resumed
+// run continues exactly, and a divergent run stops with a message.
+#include "motionstyle/trainer.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "motionstyle/bvh.h"
+#include "motionstyle/synthetic_motion.h"
+
+namespace motionstyle {
+namespace {
+
+// Writes generated walks as BVH files into a fresh folder and loads them as training data.
+TrainingData GeneratedData() {
+  const auto folder = std::filesystem::temp_directory_path() / "motionstyle_trainer_test";
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  Bvh layout;
+  const Skeleton s = SyntheticSkeleton();
+  for (int j = 0; j < s.num_joints(); ++j) {
+    BvhJoint joint;
+    joint.name = s.names[j];
+    joint.parent = s.parents[j];
+    joint.offset = s.offsets[j];
+    joint.has_end_site = s.has_end_site[j];
+    joint.end_site_offset = s.end_sites[j];
+    if (j == 0) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
+    layout.joints.push_back(joint);
+  }
+  for (int i = 0; i < 12; ++i) {
+    SyntheticWalk walk;
+    walk.frames = 100 + 25 * i;
+    walk.cadence = 1.5 + 0.1 * i;
+    walk.turn_rate = 0.1 * (i - 6);
+    walk.phase = i;
+    auto bvh = BvhFromClip(MakeSyntheticWalk(walk), layout);
+    EXPECT_TRUE(bvh.ok()) << bvh.status();
+    EXPECT_TRUE(WriteBvhFile(*bvh, (folder / ("walk_" + std::to_string(i) + ".bvh")).string()).ok());
+  }
+  auto data = LoadTrainingData({folder.string()}, 0.25, [](const std::string&) {});
+  EXPECT_TRUE(data.ok()) << data.status();
+  return *std::move(data);
+}
+
+TrainOptions SmallRun(long steps) {
+  TrainOptions o;
+  o.shape.hidden = 32;
+  o.shape.latent = 8;
+  o.shape.kernel = 5;
+  o.batch_size = 4;
+  o.window = 60;
+  o.steps = steps;
+  o.learning_rate = 3e-3f;
+  o.seed = 3;
+  return o;
+}
+
+TEST(TrainerTest, LossFallsAndValidationErrorIsReported) {
+  const TrainingData data = GeneratedData();
+  ASSERT_FALSE(data.validation.empty());
+  TrainOptions o = SmallRun(1);
+  auto before = Train(data, o);
+  ASSERT_TRUE(before.ok()) << before.status();
+  o.steps = 400;
+  auto after = Train(data, o);
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_LT(after->validation_mse, 0.3 * before->validation_mse);
+  EXPECT_LT(after->validation_cm, before->validation_cm);
+  EXPECT_GT(after->validation_cm, 0);
+}
+
+TEST(TrainerTest, SameSeedSameModel) {
+  const TrainingData data = GeneratedData();
+  auto a = Train(data, SmallRun(30));
+  auto b = Train(data, SmallRun(30));
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_EQ(a->model.weights.w1, b->model.weights.w1);
+  EXPECT_EQ(a->model.weights.b2, b->model.weights.b2);
+}
+
+TEST(TrainerTest, ResumeContinuesExactly) {
+  const TrainingData data = GeneratedData();
+  const std::string checkpoint =
+      (std::filesystem::temp_directory_path() / "motionstyle_trainer_test.checkpoint").string();
+  auto straight = Train(data, SmallRun(40));
+  ASSERT_TRUE(straight.ok());
+
+  TrainOptions first_half = SmallRun(40);
+  first_half.checkpoint_path = checkpoint;
+  first_half.stop_after = 20;
+  auto partial = Train(data, first_half);
+  ASSERT_TRUE(partial.ok()) << partial.status();
+  EXPECT_EQ(partial->steps, 20);
+
+  TrainOptions second_half = SmallRun(40);
+  second_half.resume_from = checkpoint;
+  auto rest = Train(data, second_half);
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  EXPECT_EQ(rest->steps, 40);
+  EXPECT_EQ(rest->model.weights.w1, straight->model.weights.w1);
+  EXPECT_EQ(rest->model.weights.b1, straight->model.weights.b1);
+
+  TrainOptions other_shape = SmallRun(40);
+  other_shape.shape.hidden = 16;
+  other_shape.resume_from = checkpoint;
+  auto refused = Train(data, other_shape);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(std::string(refused.status().message()), ::testing::HasSubstr("architecture differs"));
+}
+
+TEST(TrainerTest, StopsOnNaN) {
+  const TrainingData data = GeneratedData();
+  TrainOptions o = SmallRun(200);
+  o.learning_rate = 1e9f;
+  auto result = Train(data, o);
+  ASSERT_FALSE(result.ok());
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_THAT(std::string(result.status().message()), ::testing::HasSubstr("training diverged"));
+}
+
+}  // namespace
+}  // namespace motionstyle
