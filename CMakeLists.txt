@@ -17,6 +17,11 @@ option(MOTIONSTYLE_BUILD_BENCH "Build the benchmarks in bench/" ON)
 option(MOTIONSTYLE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 add_compile_options(-Wall -Wextra)
+# GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen
+# inlines them (GCC bug 105593); it says nothing about our code, so it is off for GCC < 13.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  add_compile_options(-Wno-maybe-uninitialized)
+endif()
 if(MOTIONSTYLE_NATIVE)
   add_compile_options(-march=native)
 endif()

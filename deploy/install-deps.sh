@@ -13,7 +13,7 @@ build_packages=(
   libcli11-dev             # command lines with --help
   libgtest-dev             # unit tests
   libbenchmark-dev         # benchmarks (bench/)
-  clang-14 libclang-rt-14-dev  # libFuzzer for the BVH reader's fuzz target
+  clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the BVH reader's fuzz target
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
   prometheus-cpp-dev libspdlog-dev
 )

@@ -16,11 +16,14 @@ FeatureLayout Layout() {
   return *layout;
 }
 
-void ExpectSamePositions(const Clip& a, const Clip& b, double tolerance) {
+// Compares world positions of joints `first_joint` and after.
+void ExpectSamePositions(const Clip& a, const Clip& b, double tolerance, int first_joint = 0) {
   const auto pa = WorldPositions(a), pb = WorldPositions(b);
   ASSERT_EQ(pa.size(), pb.size());
+  const int joints = a.num_joints();
   double worst = 0;
-  for (std::size_t i = 0; i < pa.size(); ++i) worst = std::max(worst, (pa[i] - pb[i]).norm());
+  for (std::size_t i = 0; i < pa.size(); ++i)
+    if (static_cast<int>(i % joints) >= first_joint) worst = std::max(worst, (pa[i] - pb[i]).norm());
   EXPECT_LT(worst, tolerance);
 }
 
@@ -54,7 +57,7 @@ TEST(FeatureLayoutTest, FoldsStaticRootAboveThePelvis) {
     clip.translation(f, 0) = Vec3(10.0 * f, 0, 5);
   }
   const Clip folded = FoldTrajectoryAncestors(*layout, clip);
-  ExpectSamePositions(clip, folded, 1e-9);
+  ExpectSamePositions(clip, folded, 1e-9, /*first_joint=*/1);  // joint_Root itself now rests
   EXPECT_TRUE(folded.rotation(2, 0).isApprox(Quat::Identity()));
 }
 

@@ -46,7 +46,7 @@ void WriteBytes(const std::string& path, const std::string& bytes) {
 TEST(ModelFileTest, RoundTripsEveryPart) {
   const Model m = SmallModel();
   const std::string path = TempPath("roundtrip.safetensors");
-  ASSERT_TRUE(SaveModel(m, path).ok());
+  ASSERT_TRUE(SaveModel(m, path).ok()) << SaveModel(m, path);
   auto loaded = LoadModel(path);
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   EXPECT_EQ(loaded->weights.w1, m.weights.w1);
@@ -68,7 +68,7 @@ TEST(ModelFileTest, RoundTripsEveryPart) {
 TEST(ModelFileTest, IsReadableAsSafetensorsWithPyTorchLayouts) {
   const std::string path = TempPath("layout.safetensors");
   const Model m = SmallModel();
-  ASSERT_TRUE(SaveModel(m, path).ok());
+  ASSERT_TRUE(SaveModel(m, path).ok()) << SaveModel(m, path);
   const std::string bytes = ReadBytes(path);
   std::uint64_t n;
   std::memcpy(&n, bytes.data(), 8);

@@ -31,6 +31,7 @@ struct AutoencoderWeights {
   Eigen::VectorXf b1;    // hidden
   RowMatrixXf w2;        // latent x hidden
   Eigen::VectorXf b2;    // latent
+  int kernel = 15;       // taps of the first convolution (w1's columns alone cannot tell)
 
   // Zero tensors of the sizes `shape` asks for.
   static AutoencoderWeights Zeros(const AutoencoderShape& shape);
