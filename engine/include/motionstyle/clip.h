@@ -37,12 +37,19 @@ Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate);
 
 // Rotations and translations from a parsed BVH. A joint's rotation is the product of its
 // rotation channels in file order; its translation is its position channels where it has them
-// (BVH exporters write absolute local positions there) and its offset otherwise.
+// (BVH exporters write absolute local positions there) and its offset otherwise. Errors
+// (INVALID_ARGUMENT, naming the joint) for what a Clip cannot hold: no joints, a first joint
+// that is not the root or a parent that does not precede its child, a repeated joint name,
+// two position channels on one axis, non-finite values, a channel count that disagrees with
+// the motion, or a frame time that is not positive.
 absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh);
 
-// BVH of `clip` with the channel layout of `layout` (same joints, in the same order): Euler
-// angles are decomposed in each joint's channel order, continuous over time. A joint with
-// rotation channels must have all three distinct axes.
+// BVH of `clip` with the channel layout of `layout` (same joint names and parents, in the same
+// order): Euler angles are decomposed in each joint's channel order, continuous over time;
+// offsets and End Sites come from clip.skeleton. A joint with rotation channels must have all
+// three distinct axes. Motion the layout has no channel for (a rotation of more than 1e-6
+// rad on a joint without rotation channels, a translation off the offset on an axis without a
+// position channel) is an error rather than silently lost. Errors name the joint.
 absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout);
 
 // World positions of every joint in every frame: num_frames * num_joints, frame-major.
@@ -50,7 +57,8 @@ std::vector<Vec3> WorldPositions(const Clip& clip);
 
 // The clip resampled to `frame_rate` (slerp of rotations, linear translations), covering the
 // same duration: frame i of the result is at time i / frame_rate, for every such time not past
-// the last frame.
+// the last frame (to within 1e-9 s). `frame_rate` must be positive; an equal rate returns an
+// exact copy.
 Clip Resample(const Clip& clip, double frame_rate);
 
 }  // namespace motionstyle

@@ -24,7 +24,8 @@ Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order);
 // Angles whose QuatFromEuler is q. The middle angle lies in [-pi/2, pi/2] for Tait-Bryan
 // orders; at gimbal lock any valid decomposition is returned. When `near` is given, each
 // solution's equivalent closest to `near` (adding multiples of 2 pi, and the alternative
-// solution of the decomposition) is chosen, so angle curves stay continuous.
+// solution of the decomposition; at gimbal lock, the split of the outer angles) is chosen, so
+// angle curves stay continuous.
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order);
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near);
 
@@ -41,7 +42,8 @@ Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous);
 // q or -q, whichever is closer to `previous` (same rotation; continuous for interpolation).
 Quat QuatCloseTo(const Quat& q, const Quat& previous);
 
-// Rotation about `up` by `angle` radians.
+// Rotation about `axis` (any non-zero length; normalised here) by `angle` radians; the
+// identity for a zero axis.
 Quat QuatFromAxisAngle(const Vec3& axis, double angle);
 
 }  // namespace motionstyle

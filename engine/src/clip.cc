@@ -1,0 +1,418 @@
+#include "motionstyle/clip.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <string>
+#include <unordered_set>
+
+#include "absl/strings/str_cat.h"
+
+namespace motionstyle {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRadiansPerDegree = kPi / 180;
+
+// How far a clip may move a value that its BVH layout has no channel for (radians for
+// rotations; file length units, relative above 1, for translations) before BvhFromClip
+// refuses rather than silently dropping the motion.
+constexpr double kDropTolerance = 1e-6;
+
+// Below this many frames WorldPositions stays on one thread: the pool costs more than FK.
+constexpr int kMinFramesToParallelise = 64;
+
+bool IsRotation(Channel channel) {
+  return channel == Channel::kXrotation || channel == Channel::kYrotation ||
+         channel == Channel::kZrotation;
+}
+
+// 0 = X, 1 = Y, 2 = Z, for position and rotation channels alike.
+int Axis(Channel channel) {
+  switch (channel) {
+    case Channel::kXposition:
+    case Channel::kXrotation:
+      return 0;
+    case Channel::kYposition:
+    case Channel::kYrotation:
+      return 1;
+    case Channel::kZposition:
+    case Channel::kZrotation:
+      return 2;
+  }
+  return 0;
+}
+
+std::string AxisLetter(int axis) { return std::string(1, "XYZ"[axis]); }
+
+// Column of each joint's first channel in the motion matrix.
+std::vector<int> FirstChannels(const Bvh& bvh) {
+  std::vector<int> first(bvh.joints.size());
+  int column = 0;
+  for (std::size_t j = 0; j < bvh.joints.size(); ++j) {
+    first[j] = column;
+    column += static_cast<int>(bvh.joints[j].channels.size());
+  }
+  return first;
+}
+
+int TotalChannels(const Bvh& bvh) {
+  int total = 0;
+  for (const BvhJoint& joint : bvh.joints) total += static_cast<int>(joint.channels.size());
+  return total;
+}
+
+// The axes of a joint's rotation channels, in file order (outermost rotation first).
+std::vector<int> RotationAxes(const BvhJoint& joint) {
+  std::vector<int> axes;
+  for (Channel channel : joint.channels) {
+    if (IsRotation(channel)) axes.push_back(Axis(channel));
+  }
+  return axes;
+}
+
+std::string AxisLetters(const std::vector<int>& axes) {
+  std::string letters;
+  for (int axis : axes) letters += AxisLetter(axis);
+  return letters;
+}
+
+// A translation has one value per axis, so two position channels on one axis contradict.
+absl::Status CheckPositionChannels(const BvhJoint& joint, const char* caller) {
+  bool seen[3] = {false, false, false};
+  for (Channel channel : joint.channels) {
+    if (IsRotation(channel)) continue;
+    const int axis = Axis(channel);
+    if (seen[axis]) {
+      return absl::InvalidArgumentError(absl::StrCat(caller, ": joint '", joint.name,
+                                                     "' has two ", AxisLetter(axis),
+                                                     "position channels"));
+    }
+    seen[axis] = true;
+  }
+  return absl::OkStatus();
+}
+
+// The root comes first, every other joint's parent precedes it, and names are unique: what
+// Skeleton needs.
+absl::Status CheckHierarchy(const Bvh& bvh) {
+  if (bvh.joints.empty()) return absl::InvalidArgumentError("ClipFromBvh: the BVH has no joints");
+  std::unordered_set<std::string> names;
+  for (std::size_t j = 0; j < bvh.joints.size(); ++j) {
+    const BvhJoint& joint = bvh.joints[j];
+    const int parent = joint.parent;
+    if (j == 0 && parent != -1) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "ClipFromBvh: the first joint '", joint.name, "' must be the root (parent -1), not ",
+          parent));
+    }
+    if (j > 0 && (parent < 0 || parent >= static_cast<int>(j))) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "ClipFromBvh: joint '", joint.name, "' (index ", j, ") has parent ", parent,
+          "; only the first joint may be a root and every parent must precede its children"));
+    }
+    if (!names.insert(joint.name).second) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("ClipFromBvh: joint name '", joint.name, "' appears twice"));
+    }
+    if (!joint.offset.allFinite() || !joint.end_site_offset.allFinite()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("ClipFromBvh: joint '", joint.name, "' has a non-finite offset"));
+    }
+    if (absl::Status status = CheckPositionChannels(joint, "ClipFromBvh"); !status.ok()) {
+      return status;
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckMotion(const Bvh& bvh) {
+  if (!(bvh.frame_time > 0) || !std::isfinite(bvh.frame_time)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("ClipFromBvh: frame time must be positive and finite, got ", bvh.frame_time));
+  }
+  const int channels = TotalChannels(bvh);
+  if (bvh.num_channels() != channels) {
+    return absl::InvalidArgumentError(absl::StrCat("ClipFromBvh: the joints have ", channels,
+                                                   " channels but the motion has ",
+                                                   bvh.num_channels(), " columns"));
+  }
+  if (bvh.motion.allFinite()) return absl::OkStatus();
+  const std::vector<int> first = FirstChannels(bvh);
+  for (int f = 0; f < bvh.num_frames(); ++f) {
+    for (std::size_t j = 0; j < bvh.joints.size(); ++j) {
+      for (int c = 0; c < static_cast<int>(bvh.joints[j].channels.size()); ++c) {
+        if (!std::isfinite(bvh.motion(f, first[j] + c))) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("ClipFromBvh: joint '", bvh.joints[j].name, "' has a non-finite value",
+                           " in frame ", f, ", channel ", c));
+        }
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+Skeleton SkeletonFromBvh(const Bvh& bvh) {
+  Skeleton skeleton;
+  for (const BvhJoint& joint : bvh.joints) {
+    skeleton.names.push_back(joint.name);
+    skeleton.parents.push_back(joint.parent);
+    skeleton.offsets.push_back(joint.offset);
+    skeleton.has_end_site.push_back(joint.has_end_site);
+    skeleton.end_sites.push_back(joint.has_end_site ? joint.end_site_offset : Vec3::Zero());
+  }
+  return skeleton;
+}
+
+// A Clip that other code built by hand may be inconsistent; BvhFromClip indexes by these sizes.
+absl::Status CheckClip(const Clip& clip) {
+  const Skeleton& skeleton = clip.skeleton;
+  const std::size_t joints = skeleton.names.size();
+  if (joints == 0) return absl::InvalidArgumentError("BvhFromClip: the clip has no joints");
+  if (skeleton.parents.size() != joints || skeleton.offsets.size() != joints ||
+      skeleton.has_end_site.size() != joints || skeleton.end_sites.size() != joints) {
+    return absl::InvalidArgumentError(
+        "BvhFromClip: the clip's skeleton has per-joint arrays of different lengths");
+  }
+  if (clip.num_frames < 0 ||
+      clip.rotations.size() != static_cast<std::size_t>(clip.num_frames) * joints ||
+      clip.translations.size() != static_cast<std::size_t>(clip.num_frames) * joints) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "BvhFromClip: the clip has ", clip.num_frames, " frames of ", joints, " joints but ",
+        clip.rotations.size(), " rotations and ", clip.translations.size(), " translations"));
+  }
+  if (!(clip.frame_rate > 0) || !std::isfinite(clip.frame_rate)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "BvhFromClip: frame rate must be positive and finite, got ", clip.frame_rate));
+  }
+  return absl::OkStatus();
+}
+
+// Same joint names and parents in the same order: then the layout's channels can carry the
+// clip's motion and its hierarchy is the clip's.
+absl::Status CheckLayoutMatches(const Clip& clip, const Bvh& layout) {
+  const Skeleton& skeleton = clip.skeleton;
+  const int joints = skeleton.num_joints();
+  const int layout_joints = static_cast<int>(layout.joints.size());
+  for (int j = 0; j < std::max(joints, layout_joints); ++j) {
+    if (j >= layout_joints) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("BvhFromClip: the layout has no joint ", j, " for the clip's joint '",
+                       skeleton.names[j], "'"));
+    }
+    const BvhJoint& joint = layout.joints[j];
+    if (j >= joints) {
+      return absl::InvalidArgumentError(absl::StrCat("BvhFromClip: the layout's joint '",
+                                                     joint.name, "' (index ", j,
+                                                     ") is not in the clip"));
+    }
+    if (joint.name != skeleton.names[j]) {
+      return absl::InvalidArgumentError(absl::StrCat("BvhFromClip: joint ", j, " is '",
+                                                     skeleton.names[j], "' in the clip but '",
+                                                     joint.name, "' in the layout"));
+    }
+    if (joint.parent != skeleton.parents[j]) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "BvhFromClip: joint '", joint.name, "' has parent ", skeleton.parents[j],
+          " in the clip but ", joint.parent, " in the layout"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Euler angles need an order of three distinct axes; no rotation channels means the joint
+// cannot rotate.
+absl::Status CheckRotationChannels(const BvhJoint& joint) {
+  const std::vector<int> axes = RotationAxes(joint);
+  if (axes.empty()) return absl::OkStatus();
+  const bool distinct = axes.size() == 3 && axes[0] != axes[1] && axes[1] != axes[2] &&
+                        axes[0] != axes[2];
+  if (distinct) return absl::OkStatus();
+  return absl::InvalidArgumentError(absl::StrCat(
+      "BvhFromClip: joint '", joint.name, "' has rotation channels '", AxisLetters(axes),
+      "' in the layout; a rotation can be written only to none or to three distinct axes"));
+}
+
+double RotationAngle(const Quat& q) { return 2 * std::atan2(q.vec().norm(), std::abs(q.w())); }
+
+// The layout has no channel for some of joint j's motion: refuse if the clip moves it there.
+absl::Status CheckNothingDropped(const Clip& clip, int j, const BvhJoint& joint) {
+  bool has_rotation = false;
+  bool has_position[3] = {false, false, false};
+  for (Channel channel : joint.channels) {
+    if (IsRotation(channel)) {
+      has_rotation = true;
+    } else {
+      has_position[Axis(channel)] = true;
+    }
+  }
+  const Vec3& offset = clip.skeleton.offsets[j];
+  for (int f = 0; f < clip.num_frames; ++f) {
+    if (!has_rotation && RotationAngle(clip.rotation(f, j)) > kDropTolerance) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "BvhFromClip: joint '", joint.name, "' has no rotation channels in the layout but ",
+          "rotates by ", RotationAngle(clip.rotation(f, j)) / kRadiansPerDegree,
+          " degrees in frame ", f));
+    }
+    for (int axis = 0; axis < 3; ++axis) {
+      const double moved = std::abs(clip.translation(f, j)[axis] - offset[axis]);
+      if (!has_position[axis] && moved > kDropTolerance * std::max(1.0, std::abs(offset[axis]))) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "BvhFromClip: joint '", joint.name, "' has no ", AxisLetter(axis),
+            "position channel in the layout but moves ", moved, " from its offset in frame ",
+            f));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Writes joint j's channels for every frame; Euler angles follow the previous frame's so that
+// each curve stays continuous instead of jumping by 360 degrees or flipping solution.
+void WriteJointChannels(const Clip& clip, int j, const BvhJoint& joint, int first_channel,
+                        MotionMatrix* motion) {
+  const std::vector<int> axes = RotationAxes(joint);
+  EulerOrder order = {0, 1, 2};
+  if (!axes.empty()) order = {axes[0], axes[1], axes[2]};
+  Vec3 angles = Vec3::Zero();
+  for (int f = 0; f < clip.num_frames; ++f) {
+    if (!axes.empty()) {
+      angles = f == 0 ? EulerFromQuat(clip.rotation(f, j), order)
+                      : EulerFromQuat(clip.rotation(f, j), order, angles);
+    }
+    int rotation_index = 0;
+    for (int c = 0; c < static_cast<int>(joint.channels.size()); ++c) {
+      const Channel channel = joint.channels[c];
+      const double value = IsRotation(channel)
+                               ? angles[rotation_index++] / kRadiansPerDegree
+                               : clip.translation(f, j)[Axis(channel)];
+      (*motion)(f, first_channel + c) = value;
+    }
+  }
+}
+
+}  // namespace
+
+Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate) {
+  Clip clip;
+  clip.skeleton = skeleton;
+  clip.frame_rate = frame_rate;
+  clip.num_frames = frames;
+  clip.rotations.assign(static_cast<std::size_t>(frames) * skeleton.num_joints(),
+                        Quat::Identity());
+  clip.translations.reserve(clip.rotations.size());
+  for (int f = 0; f < frames; ++f) {
+    clip.translations.insert(clip.translations.end(), skeleton.offsets.begin(),
+                             skeleton.offsets.end());
+  }
+  return clip;
+}
+
+absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh) {
+  if (absl::Status status = CheckHierarchy(bvh); !status.ok()) return status;
+  if (absl::Status status = CheckMotion(bvh); !status.ok()) return status;
+
+  Clip clip = RestClip(SkeletonFromBvh(bvh), bvh.num_frames(), 1 / bvh.frame_time);
+  const std::vector<int> first = FirstChannels(bvh);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    for (int j = 0; j < clip.num_joints(); ++j) {
+      const BvhJoint& joint = bvh.joints[j];
+      Quat rotation = Quat::Identity();
+      Vec3& translation = clip.translation(f, j);  // starts as the offset
+      for (int c = 0; c < static_cast<int>(joint.channels.size()); ++c) {
+        const Channel channel = joint.channels[c];
+        const double value = bvh.motion(f, first[j] + c);
+        if (IsRotation(channel)) {
+          rotation *= Quat(Eigen::AngleAxisd(value * kRadiansPerDegree, Vec3::Unit(Axis(channel))));
+        } else {
+          translation[Axis(channel)] = value;
+        }
+      }
+      clip.rotation(f, j) = rotation.normalized();
+    }
+  }
+  return clip;
+}
+
+absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout) {
+  if (absl::Status status = CheckClip(clip); !status.ok()) return status;
+  if (absl::Status status = CheckLayoutMatches(clip, layout); !status.ok()) return status;
+  for (int j = 0; j < clip.num_joints(); ++j) {
+    const BvhJoint& joint = layout.joints[j];
+    if (absl::Status status = CheckRotationChannels(joint); !status.ok()) return status;
+    if (absl::Status status = CheckPositionChannels(joint, "BvhFromClip"); !status.ok()) {
+      return status;
+    }
+    if (absl::Status status = CheckNothingDropped(clip, j, joint); !status.ok()) return status;
+  }
+
+  Bvh bvh;
+  bvh.frame_time = 1 / clip.frame_rate;
+  for (int j = 0; j < clip.num_joints(); ++j) {
+    BvhJoint joint = layout.joints[j];
+    joint.offset = clip.skeleton.offsets[j];
+    joint.has_end_site = clip.skeleton.has_end_site[j];
+    joint.end_site_offset = joint.has_end_site ? clip.skeleton.end_sites[j] : Vec3::Zero();
+    bvh.joints.push_back(joint);
+  }
+  const std::vector<int> first = FirstChannels(bvh);
+  bvh.motion.resize(clip.num_frames, TotalChannels(bvh));
+  for (int j = 0; j < clip.num_joints(); ++j) {
+    WriteJointChannels(clip, j, bvh.joints[j], first[j], &bvh.motion);
+  }
+  return bvh;
+}
+
+std::vector<Vec3> WorldPositions(const Clip& clip) {
+  const int joints = clip.num_joints();
+  std::vector<Vec3> positions(static_cast<std::size_t>(clip.num_frames) * joints);
+#pragma omp parallel if (clip.num_frames >= kMinFramesToParallelise)
+  {
+    std::vector<Quat> world_rotations(joints);  // per thread: FK's scratch output
+#pragma omp for schedule(static)
+    for (int f = 0; f < clip.num_frames; ++f) {
+      const std::size_t first = static_cast<std::size_t>(f) * joints;
+      ForwardKinematics(clip.skeleton, &clip.rotations[first], &clip.translations[first],
+                        world_rotations.data(), &positions[first]);
+    }
+  }
+  return positions;
+}
+
+Clip Resample(const Clip& clip, double frame_rate) {
+  assert(frame_rate > 0 && std::isfinite(frame_rate));
+  if (frame_rate == clip.frame_rate) return clip;
+  const int joints = clip.num_joints();
+  Clip out = RestClip(clip.skeleton, 0, frame_rate);
+  if (clip.num_frames == 0) return out;
+
+  const double last_time = (clip.num_frames - 1) / clip.frame_rate;
+  out.num_frames = static_cast<int>(std::floor((last_time + 1e-9) * frame_rate)) + 1;
+  out.rotations.resize(static_cast<std::size_t>(out.num_frames) * joints);
+  out.translations.resize(out.rotations.size());
+  for (int i = 0; i < out.num_frames; ++i) {
+    // Position in source frames. Snap to a source frame when within rounding of one, so that
+    // frames common to both rates are copied exactly rather than interpolated at 1 - 1e-16.
+    double source = i * clip.frame_rate / frame_rate;
+    if (std::abs(source - std::round(source)) < 1e-9) source = std::round(source);
+    const int f0 = std::min(static_cast<int>(std::floor(source)), clip.num_frames - 1);
+    const int f1 = std::min(f0 + 1, clip.num_frames - 1);
+    const double alpha = source - f0;
+    for (int j = 0; j < joints; ++j) {
+      const Quat& q0 = clip.rotation(f0, j);
+      if (alpha == 0) {
+        out.rotation(i, j) = q0;
+        out.translation(i, j) = clip.translation(f0, j);
+        continue;
+      }
+      // slerp between q0 and whichever sign of q1 is nearer: the short way round.
+      out.rotation(i, j) = q0.slerp(alpha, QuatCloseTo(clip.rotation(f1, j), q0)).normalized();
+      out.translation(i, j) =
+          (1 - alpha) * clip.translation(f0, j) + alpha * clip.translation(f1, j);
+    }
+  }
+  return out;
+}
+
+}  // namespace motionstyle

@@ -1,0 +1,142 @@
+#include "motionstyle/rotation.h"
+
+#include <cassert>
+#include <cmath>
+
+namespace motionstyle {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kTwoPi = 2 * kPi;
+
+// Below this |cos(middle angle)| the outer two Euler angles are treated as one degree of
+// freedom (gimbal lock). Re-splitting them there moves the rotation by at most ~pi times this,
+// far below what BVH text keeps.
+constexpr double kGimbalLockCos = 1e-10;
+
+// Below this rotation angle an exp-map's axis is numerically meaningless (the quaternion's
+// vector part is dominated by rounding), so ContinuousExpMap treats it as the identity.
+constexpr double kTinyAngle = 1e-12;
+
+// Only the asserts use this, so Release builds compile it out.
+[[maybe_unused]] bool IsTaitBryan(const EulerOrder& order) {
+  for (int axis : order) {
+    if (axis < 0 || axis > 2) return false;
+  }
+  return order[0] != order[1] && order[1] != order[2] && order[0] != order[2];
+}
+
+// +1 when the order is a cyclic shift of XYZ (XYZ, YZX, ZXY), -1 otherwise: the sign that turns
+// the XYZ decomposition formulas into those of `order`.
+double Parity(const EulerOrder& order) { return (order[1] - order[0] + 3) % 3 == 1 ? 1.0 : -1.0; }
+
+// `angle` plus the multiple of 2 pi that brings it closest to `target`.
+double WrapNear(double angle, double target) {
+  return angle + kTwoPi * std::round((target - angle) / kTwoPi);
+}
+
+// The canonical decomposition: outer angles in [-pi, pi], middle angle in [-pi/2, pi/2].
+// Following Mike Day's "Euler angles from a rotation matrix": take the first angle from the
+// matrix, then the last from the matrix with the first undone, which stays exact near gimbal
+// lock where both formulas for the first angle's sine and cosine go to zero.
+Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order) {
+  const int i = order[0], j = order[1], k = order[2];
+  const double s = Parity(order);
+  const Eigen::Matrix3d m = q.normalized().toRotationMatrix();
+  const double first = std::atan2(-s * m(j, k), m(k, k));
+  const double middle = std::atan2(s * m(i, k), std::hypot(m(i, i), m(i, j)));
+  const Eigen::Matrix3d rest = Eigen::AngleAxisd(-first, Vec3::Unit(i)).toRotationMatrix() * m;
+  const double last = std::atan2(s * rest(j, i), rest(j, j));
+  return Vec3(first, middle, last);
+}
+
+// At gimbal lock only first - sign * last is determined (sign = -parity * sin(middle)); this
+// picks the split of that combination, and its 2 pi equivalents, closest to `near`.
+Vec3 LockedEulerNear(const Vec3& angles, const EulerOrder& order, const Vec3& near) {
+  const double sign = -Parity(order) * std::sin(angles[1]);
+  const double combined = angles[0] - sign * angles[2];
+  const double near_combined = near[0] - sign * near[2];
+  const double excess = WrapNear(combined, near_combined) - near_combined;
+  return Vec3(near[0] + excess / 2, WrapNear(angles[1], near[1]), near[2] - sign * excess / 2);
+}
+
+Vec3 WrapEachNear(const Vec3& angles, const Vec3& near) {
+  return Vec3(WrapNear(angles[0], near[0]), WrapNear(angles[1], near[1]),
+              WrapNear(angles[2], near[2]));
+}
+
+}  // namespace
+
+Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order) {
+  Quat q = Quat(Eigen::AngleAxisd(angles[0], Vec3::Unit(order[0]))) *
+           Quat(Eigen::AngleAxisd(angles[1], Vec3::Unit(order[1]))) *
+           Quat(Eigen::AngleAxisd(angles[2], Vec3::Unit(order[2])));
+  return q.normalized();
+}
+
+Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order) {
+  assert(IsTaitBryan(order));
+  return CanonicalEuler(q, order);
+}
+
+Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near) {
+  assert(IsTaitBryan(order));
+  const Vec3 canonical = CanonicalEuler(q, order);
+  if (std::cos(canonical[1]) < kGimbalLockCos) return LockedEulerNear(canonical, order, near);
+
+  // Ri(a) Rj(b) Rk(c) == Ri(a + pi) Rj(pi - b) Rk(c + pi) for any three distinct axes, since a
+  // half turn about one axis negates the other two.
+  const Vec3 alternative(canonical[0] + kPi, kPi - canonical[1], canonical[2] + kPi);
+  const Vec3 a = WrapEachNear(canonical, near);
+  const Vec3 b = WrapEachNear(alternative, near);
+  return (a - near).squaredNorm() <= (b - near).squaredNorm() ? a : b;
+}
+
+Vec3 ExpMapFromQuat(const Quat& q) {
+  // q and -q are the same rotation; w >= 0 is the one whose angle is in [0, pi].
+  const Quat unit = q.w() < 0 ? Quat(-q.coeffs()).normalized() : q.normalized();
+  const double sin_half = unit.vec().norm();
+  if (sin_half == 0) return Vec3::Zero();
+  // atan2 keeps full precision at both ends, where acos(w) would lose it near angle 0 and
+  // asin(|v|) near pi; angle / sin_half tends to 2 as both go to zero, without cancellation.
+  const double angle = 2 * std::atan2(sin_half, unit.w());
+  return unit.vec() * (angle / sin_half);
+}
+
+Quat QuatFromExpMap(const Vec3& v) {
+  const double angle = v.norm();
+  // sin(angle / 2) / angle, by its Taylor series where the quotient would be 0 / 0; the next
+  // term (angle^4 / 3840) is below double precision there.
+  const double scale =
+      angle < 1e-6 ? 0.5 - angle * angle / 48 : std::sin(angle / 2) / angle;
+  const Vec3 xyz = v * scale;
+  return Quat(std::cos(angle / 2), xyz.x(), xyz.y(), xyz.z()).normalized();
+}
+
+Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
+  const Vec3 v = ExpMapFromQuat(q);
+  const double angle = v.norm();
+  if (angle < kTinyAngle) {
+    // The identity: zero, or a whole number of turns about any axis. Keep previous's axis.
+    const double previous_length = previous.norm();
+    const double turns = std::round(previous_length / kTwoPi);
+    if (turns == 0) return Vec3::Zero();
+    return previous * (turns * kTwoPi / previous_length);
+  }
+  // The equivalents are axis * t for t in angle + 2 pi Z (negative t flips the direction);
+  // |axis * t - previous| is smallest for the t closest to axis . previous.
+  const Vec3 axis = v / angle;
+  return axis * WrapNear(angle, axis.dot(previous));
+}
+
+Quat QuatCloseTo(const Quat& q, const Quat& previous) {
+  return q.dot(previous) < 0 ? Quat(-q.coeffs()) : q;
+}
+
+Quat QuatFromAxisAngle(const Vec3& axis, double angle) {
+  const double length = axis.norm();
+  if (length == 0) return Quat::Identity();
+  return Quat(Eigen::AngleAxisd(angle, axis / length)).normalized();
+}
+
+}  // namespace motionstyle
