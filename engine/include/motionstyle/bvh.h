@@ -40,7 +40,8 @@ struct Bvh {
 
   int num_frames() const { return static_cast<int>(motion.rows()); }
   int num_channels() const { return static_cast<int>(motion.cols()); }
-  // Column of joint `joint`'s first channel in `motion`.
+  // Column of joint `joint`'s first channel in `motion`; `joint` in [0, joints.size()].
+  // Sums the channels of the joints before it, so cache it in loops over frames.
   int first_channel(int joint) const;
 };
 
@@ -59,17 +60,27 @@ struct BvhLimits {
 // unknown channel names, duplicate joint names, a missing MOTION section, Frame Time <= 0,
 // motion lines with the wrong number of values, non-numeric, NaN or infinite values, and a
 // Frames: count that disagrees with the motion lines.
+//
+// The details of "strict but fair": one ROOT per file; a joint is "ROOT|JOINT <name>" (the
+// name is the rest of the line, so it may contain spaces, and the '{' may end that line),
+// then OFFSET with 3 numbers and CHANNELS with a count from 0 to 6 and that many distinct
+// names, each on one line; at most one End Site per joint; at least one channel in the file.
+// Each frame is one line; blank lines may follow the last frame only. A UTF-8 byte order
+// mark and a leading '+' on numbers are accepted. Whole-input errors (max_bytes, empty
+// input) name line 1.
 absl::StatusOr<Bvh> ParseBvh(std::string_view text, std::string_view source_name = "<memory>",
                              const BvhLimits& limits = {});
 
-// Reads and parses a file; errors name the path.
+// Reads and parses a file; errors name the path. A file over limits.max_bytes is refused
+// before it is read; a file that cannot be read gives the errno's status (NOT_FOUND, ...).
 absl::StatusOr<Bvh> ReadBvhFile(const std::string& path, const BvhLimits& limits = {});
 
 // BVH text of `bvh` (tabs, LF, enough digits that ParseBvh gives the values back within 1e-6
 // relative). `bvh` must be well formed (as ParseBvh returns it).
 std::string FormatBvh(const Bvh& bvh);
 
-// Writes FormatBvh(bvh) to `path` (through a temporary file and a rename).
+// Writes FormatBvh(bvh) to `path` (through "<path>.tmp-<pid>", synced, then renamed over
+// `path`, so readers never see half a file); errors name the path.
 absl::Status WriteBvhFile(const Bvh& bvh, const std::string& path);
 
 }  // namespace motionstyle
