@@ -16,8 +16,10 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
 endif()
 
 if(MOTIONSTYLE_FUZZ)
-  add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc)
+  # The reader alone, instrumented; the rest of the engine is not what is being fuzzed.
+  add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc)
+  target_include_directories(bvh_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_libraries(bvh_fuzz PRIVATE motionstyle_engine)
+  target_link_libraries(bvh_fuzz PRIVATE Eigen3::Eigen absl::status absl::statusor absl::strings)
 endif()

@@ -37,7 +37,7 @@ TEST(FeaturesRealDataTest, FeaturesRebuildRealClipsAndPickOneBranch) {
   auto layout = MakeFeatureLayout(clips[0].skeleton, clips[0].frame_rate);
   ASSERT_TRUE(layout.ok()) << layout.status();
   EXPECT_EQ(layout->skeleton.names[layout->trajectory_joint], "Hips");
-  EXPECT_EQ(layout->pose_dim(), 60);  // 20 joints below and including the hips
+  EXPECT_EQ(layout->pose_dim(), 63);  // the hips and the 20 joints below them
   std::vector<const Clip*> pointers;
   for (const Clip& c : clips) pointers.push_back(&c);
   FitReference(pointers, &*layout);

@@ -238,7 +238,7 @@ absl::StatusOr<TrainResult> Train(const TrainingData& data, const TrainOptions& 
   std::vector<const RowMatrixXf*> batch_pointers;
   AutoencoderWeights grad = AutoencoderWeights::Zeros(shape);
   const auto start = Clock::now();
-  auto last_checkpoint = Clock::now(), last_validation = Clock::now() - std::chrono::hours(1);
+  auto last_checkpoint = Clock::now(), last_validation = Clock::now();
   const long first_step = adam.step;
   double frames_done = 0, val_mse = NAN, val_cm = NAN;
   float smoothed_loss = NAN;
@@ -282,7 +282,7 @@ absl::StatusOr<TrainResult> Train(const TrainingData& data, const TrainOptions& 
     const double rate = frames_done / std::max(elapsed, 1e-9);
     const long done = adam.step - first_step;
     const double eta = total > 0 && done > 0 ? elapsed / done * (total - adam.step) : 0;
-    progress.Show(adam.step, std::max(total, adam.step), smoothed_loss, val_mse, val_cm, rate, eta, last);
+    if (total > 0) progress.Show(adam.step, total, smoothed_loss, val_mse, val_cm, rate, eta, last);
   }
   progress.Finish();
   TrainResult result;
