@@ -7,6 +7,10 @@
 //
 // Sequences are row-major frames x channels matrices; frames outside a sequence are zero
 // (same padding), so each sequence is processed as if alone.
+//
+// Encode, Decode and the loss throw std::invalid_argument when the tensors, the kernel and
+// the inputs' widths disagree. They run Eigen's GEMMs on Eigen::nbThreads() threads (by default
+// OpenMP's count), and each calling thread keeps its scratch buffers from call to call.
 #pragma once
 
 #include <vector>
@@ -33,9 +37,12 @@ struct AutoencoderWeights {
   Eigen::VectorXf b2;    // latent
   int kernel = 15;       // taps of the first convolution (w1's columns alone cannot tell)
 
-  // Zero tensors of the sizes `shape` asks for.
+  // Zero tensors of the sizes `shape` asks for (std::invalid_argument unless every size is
+  // positive and the kernel odd).
   static AutoencoderWeights Zeros(const AutoencoderShape& shape);
-  // He-style random initialisation, deterministic for `seed`.
+  // He initialisation: w1 and w2 normal with standard deviation sqrt(2 / fan_in) (fan_in is
+  // kernel * pose_dim and hidden), zero biases. Deterministic for `seed`, and independent of
+  // the standard library (std::normal_distribution's algorithm is not).
   static AutoencoderWeights Random(const AutoencoderShape& shape, unsigned long long seed);
   AutoencoderShape shape() const;
 };
@@ -49,8 +56,8 @@ RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z);
 // Mean squared reconstruction error of Decode(Encode(x)) against x over every frame and
 // channel of every sequence in `batch` (sequences may differ in length), and its gradient
 // with respect to every weight (tied weights get the sum of both uses), added into *grad
-// after it is zeroed. Deterministic: the same inputs give bit-identical results for a given
-// number of threads.
+// after it is resized to w's shapes and zeroed. Deterministic: the same inputs give
+// bit-identical results for a given number of threads.
 float ReconstructionLossAndGradient(const AutoencoderWeights& w,
                                     const std::vector<const RowMatrixXf*>& batch,
                                     AutoencoderWeights* grad);
