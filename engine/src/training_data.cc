@@ -97,8 +97,8 @@ absl::StatusOr<TrainingData> LoadTrainingData(const std::vector<std::string>& fo
     if (!e.ok()) return e;
   std::vector<const RowMatrixXf*> pointers;
   for (const auto& m : raw) pointers.push_back(&m);
-  // 0.01 rad: below that a channel is still; do not amplify its noise.
-  data.normalisation = FitNormalisation(pointers, 0.01f);
+  // One scale per joint; 0.01 rad: below that a joint is still, do not amplify its noise.
+  data.normalisation = FitNormalisation(pointers, 3, 0.01f);
   for (auto& m : raw) {
     data.train_frames += m.rows();
     data.train.push_back(data.normalisation.Apply(m));

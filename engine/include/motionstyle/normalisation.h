@@ -19,9 +19,11 @@ struct Normalisation {
   RowMatrixXf Undo(const RowMatrixXf& x) const;
 };
 
-// Mean and standard deviation over every row of every matrix. A channel that barely moves
-// in the data (a toe that is never animated) gets `min_scale` instead of a tiny deviation,
-// so noise in it is not amplified into the loss.
-Normalisation FitNormalisation(const std::vector<const RowMatrixXf*>& data, float min_scale);
+// Mean per channel, and one scale per group of `group_size` consecutive channels (3 for the
+// exp-map of a joint): the root mean square of the group's standard deviations, at least
+// `min_scale`. A shared scale per joint keeps exp-maps isotropic, so the loss weighs a
+// rotation by its angle whatever its axis, and a hinge joint's nearly still off-axis
+// components (the knee's twist) are not blown up into the loss.
+Normalisation FitNormalisation(const std::vector<const RowMatrixXf*>& data, int group_size, float min_scale);
 
 }  // namespace motionstyle
