@@ -3,7 +3,7 @@
 //
 //   autoencoder_bench --benchmark_min_time=0.5
 //
-// Shape 60 -> 256 -> 32, kernel 15: about 1.0 MFLOP per frame for Encode + Decode and about
+// Shape 63 -> 256 -> 32 (the default model), kernel 15: about 1.0 MFLOP per frame for Encode + Decode and about
 // 2.4 MFLOP per frame for a training step. The one-core rates are per CPU second, which holds
 // up on a shared machine; the training step's are per wall-clock second (its CPU column sums
 // both threads), so run those on a quiet machine.
@@ -21,7 +21,7 @@
 namespace motionstyle {
 namespace {
 
-const AutoencoderShape kShape{60, 256, 32, 15};
+const AutoencoderShape kShape{63, 256, 32, 15};
 
 void UseThreads(int threads) {
   omp_set_num_threads(threads);

@@ -23,7 +23,7 @@ TEST(DefaultModelTest, LoadsWithItsSkeletonAndProvenance) {
   EXPECT_EQ(model->weights.shape().hidden, 256);
   EXPECT_EQ(model->weights.shape().latent, 32);
   EXPECT_EQ(model->weights.shape().kernel, 15);
-  EXPECT_DOUBLE_EQ(model->layout.frame_rate, 30);
+  EXPECT_NEAR(model->layout.frame_rate, 30, 1e-3);  // the files say Frame Time: 0.0333333
   EXPECT_TRUE(model->provenance.count("command"));
   EXPECT_TRUE(model->provenance.count("validation_error_cm"));
 }

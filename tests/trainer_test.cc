@@ -15,7 +15,9 @@ namespace {
 
 // Writes generated walks as BVH files into a fresh folder and loads them as training data.
 TrainingData GeneratedData() {
-  const auto folder = std::filesystem::temp_directory_path() / "motionstyle_trainer_test";
+  // One folder per test: ctest runs the tests of this file in parallel processes.
+  const auto folder = std::filesystem::temp_directory_path() /
+                      ("motionstyle_trainer_test_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
   std::filesystem::remove_all(folder);
   std::filesystem::create_directories(folder);
   Bvh layout;
