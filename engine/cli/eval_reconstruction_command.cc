@@ -21,19 +21,6 @@ std::string ContentOf(const std::string& file_name) {
   return file_name.substr(first + 1, second - first - 1);
 }
 
-std::vector<std::string> ListBvh(const std::vector<std::string>& folders) {
-  std::vector<std::string> files;
-  for (const auto& folder : folders) {
-    std::error_code ec;
-    for (auto it = std::filesystem::recursive_directory_iterator(folder, ec);
-         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec))
-      if (it->path().extension() == ".bvh") files.push_back(it->path().string());
-    if (ec) Fail(folder + ": " + ec.message());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
 }  // namespace
 
 void AddEvalReconstructionCommand(CLI::App& app) {
@@ -54,7 +41,9 @@ void AddEvalReconstructionCommand(CLI::App& app) {
     double fraction = 0.1;
     if (auto it = model.provenance.find("validation_fraction"); it != model.provenance.end()) fraction = std::stod(it->second);
     std::vector<std::string> files;
-    for (const auto& f : ListBvh(args->data))
+    auto all_files = FindBvhFiles(args->data);
+    if (!all_files.ok()) Fail(std::string(all_files.status().message()));
+    for (const auto& f : *all_files)
       if (!args->validation_only || IsValidationFile(std::filesystem::path(f).filename().string(), fraction))
         files.push_back(f);
     if (files.empty()) Fail("no BVH files to evaluate");

@@ -194,6 +194,13 @@ void FitReference(const std::vector<const Clip*>& clips, FeatureLayout* layout) 
   }
 }
 
+Vec3 TrajectoryAncestorsOffset(const FeatureLayout& layout) {
+  Vec3 offset = Vec3::Zero();
+  for (int p = layout.skeleton.parents[layout.trajectory_joint]; p >= 0; p = layout.skeleton.parents[p])
+    offset += layout.skeleton.offsets[p];
+  return offset;
+}
+
 std::string DescribeSkeletonMismatch(const FeatureLayout& layout, const Skeleton& skeleton) {
   const Skeleton& want = layout.skeleton;
   auto describe = [](const Skeleton& s, int j) {

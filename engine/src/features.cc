@@ -26,10 +26,7 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
   const Clip folded = FoldTrajectoryAncestors(layout, clip);
   const int frames = folded.num_frames;
   const int t = layout.trajectory_joint;
-  // The trajectory joint's world position: below ancestors at rest, the sum of their offsets.
-  Vec3 ancestors_offset = Vec3::Zero();
-  for (int p = layout.skeleton.parents[t]; p >= 0; p = layout.skeleton.parents[p])
-    ancestors_offset += layout.skeleton.offsets[p];
+  const Vec3 ancestors_offset = TrajectoryAncestorsOffset(layout);
 
   Features out;
   out.pose.resize(frames, layout.pose_dim());
@@ -78,9 +75,7 @@ Clip ToClip(const FeatureLayout& layout, const Features& features) {
   const int frames = features.num_frames();
   const int t = layout.trajectory_joint;
   Clip clip = RestClip(layout.skeleton, frames, layout.frame_rate);
-  Vec3 ancestors_offset = Vec3::Zero();
-  for (int p = layout.skeleton.parents[t]; p >= 0; p = layout.skeleton.parents[p])
-    ancestors_offset += layout.skeleton.offsets[p];
+  const Vec3 ancestors_offset = TrajectoryAncestorsOffset(layout);
 
   double heading = features.start_heading;
   Vec3 position = features.start_position;

@@ -53,8 +53,7 @@ Clip MirrorClip(const Mirror& mirror, const FeatureLayout& layout, const Clip& c
   Clip out = folded;
   const Skeleton& s = layout.skeleton;
   const int t = layout.trajectory_joint;
-  Vec3 ancestors_offset = Vec3::Zero();
-  for (int p = s.parents[t]; p >= 0; p = s.parents[p]) ancestors_offset += s.offsets[p];
+  const Vec3 ancestors_offset = TrajectoryAncestorsOffset(layout);
 
   for (int f = 0; f < folded.num_frames; ++f) {
     for (int j = 0; j < s.num_joints(); ++j) {

@@ -8,26 +8,25 @@
 #include "motionstyle/mirror.h"
 
 namespace motionstyle {
-namespace {
-
-std::vector<std::string> FindBvhFiles(const std::string& folder, std::string* error) {
+absl::StatusOr<std::vector<std::string>> FindBvhFiles(const std::vector<std::string>& folders) {
   std::vector<std::string> files;
-  std::error_code ec;
-  if (!std::filesystem::is_directory(folder, ec)) {
-    *error = absl::StrCat(folder, ": not a folder");
-    return files;
+  for (const std::string& folder : folders) {
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folder, ec)) return absl::NotFoundError(absl::StrCat(folder, ": not a folder"));
+    std::vector<std::string> found;
+    for (auto it = std::filesystem::recursive_directory_iterator(folder, ec);
+         !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
+      std::string ext = it->path().extension().string();
+      std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
+      if (it->is_regular_file() && ext == ".bvh") found.push_back(it->path().string());
+    }
+    if (ec) return absl::NotFoundError(absl::StrCat(folder, ": ", ec.message()));
+    if (found.empty()) return absl::NotFoundError(absl::StrCat(folder, ": no .bvh files"));
+    std::sort(found.begin(), found.end());
+    files.insert(files.end(), found.begin(), found.end());
   }
-  for (auto it = std::filesystem::recursive_directory_iterator(folder, ec);
-       !ec && it != std::filesystem::recursive_directory_iterator(); it.increment(ec)) {
-    std::string ext = it->path().extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), ::tolower);
-    if (it->is_regular_file() && ext == ".bvh") files.push_back(it->path().string());
-  }
-  std::sort(files.begin(), files.end());
   return files;
 }
-
-}  // namespace
 
 bool IsValidationFile(const std::string& file_name, double fraction) {
   std::uint64_t h = 1469598103934665603ull;  // FNV-1a: stable across platforms and runs
@@ -37,14 +36,9 @@ bool IsValidationFile(const std::string& file_name, double fraction) {
 
 absl::StatusOr<TrainingData> LoadTrainingData(const std::vector<std::string>& folders, double validation_fraction,
                                               const std::function<void(const std::string&)>& log) {
-  std::vector<std::string> files;
-  for (const std::string& folder : folders) {
-    std::string error;
-    const auto found = FindBvhFiles(folder, &error);
-    if (!error.empty()) return absl::NotFoundError(error);
-    if (found.empty()) return absl::NotFoundError(absl::StrCat(folder, ": no .bvh files"));
-    files.insert(files.end(), found.begin(), found.end());
-  }
+  auto found = FindBvhFiles(folders);
+  if (!found.ok()) return found.status();
+  const std::vector<std::string> files = *std::move(found);
   log(absl::StrCat("reading ", files.size(), " BVH files"));
 
   std::vector<absl::StatusOr<Clip>> clips(files.size(), absl::UnknownError("not read"));

@@ -60,6 +60,10 @@ double HeadingOf(const FeatureLayout& layout, const Quat& world_rotation);
 // root. (Some exporters move a "joint_Root" above the hips in a few clips.)
 Clip FoldTrajectoryAncestors(const FeatureLayout& layout, const Clip& clip);
 
+// Sum of the offsets of the trajectory joint's ancestors: where, below ancestors at rest,
+// the trajectory joint's local translation starts from.
+Vec3 TrajectoryAncestorsOffset(const FeatureLayout& layout);
+
 // Joints of `clip` whose name or parent differ from the layout's, as text ("" when it
 // matches): "joint 3: expected 'Chest' (parent 'Spine'), got 'Spine1' (parent 'Spine')".
 std::string DescribeSkeletonMismatch(const FeatureLayout& layout, const Skeleton& skeleton);

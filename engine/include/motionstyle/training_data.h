@@ -30,6 +30,10 @@ struct TrainingData {
 // names, chosen by a hash of the name so the split is stable as files are added.
 bool IsValidationFile(const std::string& file_name, double fraction);
 
+// Every *.bvh file (any case) below each folder, recursively, sorted; NOT_FOUND when a
+// folder is missing or holds none.
+absl::StatusOr<std::vector<std::string>> FindBvhFiles(const std::vector<std::string>& folders);
+
 // Reads every *.bvh below each folder (recursively), in parallel. All files must share one
 // skeleton (the error names the file and the joints that differ); clips are resampled to the
 // first file's frame rate. `log` receives one-line progress messages.
