@@ -3,10 +3,10 @@
 //
 //   autoencoder_bench --benchmark_min_time=0.5
 //
-// Shape 63 -> 256 -> 32 (the default model), kernel 15: about 1.0 MFLOP per frame for Encode + Decode and about
-// 2.4 MFLOP per frame for a training step. The one-core rates are per CPU second, which holds
-// up on a shared machine; the training step's are per wall-clock second (its CPU column sums
-// both threads), so run those on a quiet machine.
+// Shape 63 -> 256 -> 32, kernel 15 (the default model): about 1.0 MFLOP per frame for
+// Encode + Decode and about 2.4 MFLOP per frame for a training step. The one-core rates
+// are per CPU second, which holds up on a shared machine; the training step's are per
+// wall-clock second (its CPU column sums both threads), so run those on a quiet machine.
 
 #include <algorithm>
 #include <cmath>
