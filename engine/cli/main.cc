@@ -1,6 +1,4 @@
 // motionstyle: the engine's tools (model info, reconstruction, evaluation, training).
-#include <Eigen/Core>
-
 #include "commands.h"
 
 int main(int argc, char** argv) {
