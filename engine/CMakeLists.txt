@@ -12,7 +12,7 @@ target_compile_definitions(motionstyle_engine PRIVATE
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
   file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
   add_executable(motionstyle ${cli_sources})
-  target_link_libraries(motionstyle PRIVATE motionstyle_engine CLI11::CLI11)
+  target_link_libraries(motionstyle PRIVATE motionstyle_engine CLI11::CLI11 nlohmann_json::nlohmann_json)
 endif()
 
 if(MOTIONSTYLE_FUZZ)

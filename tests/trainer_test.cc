@@ -7,45 +7,26 @@
 
 #include <filesystem>
 
-#include "motionstyle/bvh.h"
-#include "motionstyle/synthetic_motion.h"
+#include "synthetic_model.h"
 
 namespace motionstyle {
 namespace {
 
-// Writes generated walks as BVH files into a fresh folder and loads them as training data.
+// Generated walks, written as BVH files into a fresh folder and loaded as training data.
 TrainingData GeneratedData() {
   // One folder per test: ctest runs the tests of this file in parallel processes.
   const auto folder = std::filesystem::temp_directory_path() /
                       ("motionstyle_trainer_test_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-  std::filesystem::remove_all(folder);
-  std::filesystem::create_directories(folder);
-  Bvh layout;
-  const Skeleton s = SyntheticSkeleton();
-  for (int j = 0; j < s.num_joints(); ++j) {
-    BvhJoint joint;
-    joint.name = s.names[j];
-    joint.parent = s.parents[j];
-    joint.offset = s.offsets[j];
-    joint.has_end_site = s.has_end_site[j];
-    joint.end_site_offset = s.end_sites[j];
-    if (j == 0) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
-    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
-    layout.joints.push_back(joint);
-  }
+  std::vector<SyntheticWalk> walks;
   for (int i = 0; i < 12; ++i) {
     SyntheticWalk walk;
     walk.frames = 100 + 25 * i;
     walk.cadence = 1.5 + 0.1 * i;
     walk.turn_rate = 0.1 * (i - 6);
     walk.phase = i;
-    auto bvh = BvhFromClip(MakeSyntheticWalk(walk), layout);
-    EXPECT_TRUE(bvh.ok()) << bvh.status();
-    EXPECT_TRUE(WriteBvhFile(*bvh, (folder / ("walk_" + std::to_string(i) + ".bvh")).string()).ok());
+    walks.push_back(walk);
   }
-  auto data = LoadTrainingData({folder.string()}, 0.25, [](const std::string&) {});
-  EXPECT_TRUE(data.ok()) << data.status();
-  return *std::move(data);
+  return testing::WriteAndLoadSyntheticWalks(folder.string(), walks, 0.25);
 }
 
 TrainOptions SmallRun(long steps) {

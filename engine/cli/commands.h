@@ -9,5 +9,8 @@ void AddInfoCommand(CLI::App& app);
 void AddReconstructCommand(CLI::App& app);
 void AddEvalReconstructionCommand(CLI::App& app);
 void AddTrainCommand(CLI::App& app);
+void AddEvaluateCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
+void AddStylizeCommand(CLI::App& app);
 
 }  // namespace motionstyle::cli

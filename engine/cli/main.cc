@@ -8,6 +8,9 @@ int main(int argc, char** argv) {
   motionstyle::cli::AddReconstructCommand(app);
   motionstyle::cli::AddEvalReconstructionCommand(app);
   motionstyle::cli::AddTrainCommand(app);
+  motionstyle::cli::AddEvaluateCommand(app);
+  motionstyle::cli::AddRenderCommand(app);
+  motionstyle::cli::AddStylizeCommand(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }

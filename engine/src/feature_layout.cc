@@ -45,15 +45,6 @@ bool IsLeftName(const std::string& name, const std::string& partner) {
   return false;
 }
 
-int FindTrajectoryJoint(const Skeleton& skeleton) {
-  int j = 0;
-  while (true) {
-    const auto children = skeleton.Children(j);
-    if (children.size() != 1) return j;
-    j = children[0];
-  }
-}
-
 bool IsAncestor(const Skeleton& skeleton, int ancestor, int j) {
   for (int p = skeleton.parents[j]; p >= 0; p = skeleton.parents[p])
     if (p == ancestor) return true;
@@ -84,6 +75,15 @@ Vec3 FindLateralAxis(const Skeleton& skeleton, int trajectory, const std::vector
 }
 
 }  // namespace
+
+int FindTrajectoryJoint(const Skeleton& skeleton) {
+  int j = 0;
+  while (true) {
+    const auto children = skeleton.Children(j);
+    if (children.size() != 1) return j;
+    j = children[0];
+  }
+}
 
 absl::StatusOr<FeatureLayout> MakeFeatureLayout(
     const Skeleton& skeleton, double frame_rate,

@@ -39,6 +39,11 @@ struct FeatureLayout {
   int pose_dim() const { return 3 * static_cast<int>(rotating_joints.size()); }
 };
 
+// The pelvis of `skeleton`: the first joint, going down from the root, with more than one
+// child (the last joint of a single chain). MakeFeatureLayout makes it the trajectory joint;
+// it and its ancestors carry the root's motion rather than bones.
+int FindTrajectoryJoint(const Skeleton& skeleton);
+
 // A layout for `skeleton` with identity references. `mirror_names` optionally pairs joints
 // by name ({"LeftArm", "RightArm"}, ...); otherwise pairs come from the usual conventions
 // (_L/_R, .L/.R, Left/Right, L/R prefixes before a capital). Errors name what is wrong

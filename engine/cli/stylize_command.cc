@@ -1,0 +1,129 @@
+// motionstyle stylize: a source clip in the manner and timing of one or more style clips.
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "cli_support.h"
+#include "commands.h"
+#include "motionstyle/style_bank.h"
+#include "motionstyle/stylizer.h"
+
+namespace motionstyle::cli {
+namespace {
+
+// "2", "2s" or "2.5 s" -> seconds.
+double ParseSeconds(const std::string& text, const std::string& option) {
+  absl::string_view v = absl::StripAsciiWhitespace(text);
+  absl::ConsumeSuffix(&v, "s");
+  double seconds;
+  if (!absl::SimpleAtod(absl::StripAsciiWhitespace(v), &seconds) || !(seconds >= 0))
+    Fail(option + ": expected a time in seconds such as 2 or 1.5s, got '" + text + "'");
+  return seconds;
+}
+
+// "0.7" (constant) or "0:0,2:0,3.5:1" (seconds:value knots).
+Curve ParseCurve(const std::string& text, const std::string& option) {
+  std::vector<std::pair<double, double>> knots;
+  for (absl::string_view part : absl::StrSplit(text, ',')) {
+    std::vector<absl::string_view> tv = absl::StrSplit(part, ':');
+    double t = 0, v;
+    const bool ok = tv.size() == 1 ? absl::SimpleAtod(tv[0], &v)
+                                   : tv.size() == 2 && absl::SimpleAtod(tv[0], &t) && absl::SimpleAtod(tv[1], &v);
+    if (!ok) Fail(option + ": expected a number or seconds:value pairs such as 0:0,2:1, got '" + text + "'");
+    knots.emplace_back(t, v);
+  }
+  Curve curve(knots);
+  if (std::string e = curve.Check(); !e.empty()) Fail(option + ": " + e);
+  return curve;
+}
+
+StyleBank BankOrExit(const Model& model, const std::string& path) {
+  auto bank = BuildStyleBank(model, LoadClipOrExit(path));
+  if (!bank.ok()) Fail(path + ": " + std::string(bank.status().message()));
+  return *std::move(bank);
+}
+
+}  // namespace
+
+void AddStylizeCommand(CLI::App& app) {
+  auto* cmd = app.add_subcommand("stylize", "Convert a source clip to the manner and timing of style clips");
+  struct Args {
+    std::string source, out, model, transition_to, at = "0", over = "1.5", strength = "1", root = "source",
+                time_map;
+    std::vector<std::string> styles;
+    std::vector<double> weights;
+    bool rigid = false, no_content = false;
+    StylizeOptions options;
+  };
+  auto args = std::make_shared<Args>();
+  cmd->add_option("--source", args->source, "Source BVH (the content to keep)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--style", args->styles, "Style BVH; repeat for a blend")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--weights", args->weights, "Blend weights, one per --style (e.g. 0.7,0.3)")->delimiter(',');
+  cmd->add_option("--strength", args->strength, "0..1, or a curve of seconds:value knots such as 0:0,2:1")
+      ->capture_default_str();
+  cmd->add_option("--transition-to", args->transition_to, "Style BVH to move to during the clip")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--at", args->at, "Source time the transition starts (s)")->capture_default_str();
+  cmd->add_option("--over", args->over, "Duration of the transition (s)")->capture_default_str();
+  cmd->add_flag("--rigid", args->rigid, "No elastic stretching (the rigid method)");
+  cmd->add_option("--stretch-range", args->options.stretch_range, "Elastic range, fraction of the patch")
+      ->capture_default_str();
+  cmd->add_option("--stretch-step", args->options.stretch_step_seconds, "Elastic step (s)")->capture_default_str();
+  cmd->add_option("--tempo-weight", args->options.tempo_weight, "Pull toward the style's cadence (0 = off)")
+      ->capture_default_str();
+  cmd->add_flag("--no-keep-content", args->no_content, "Do not add the source's slow latent component back");
+  cmd->add_option("--smoothing", args->options.smoothing_frames, "Gaussian smoothing of rotations (frames, 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--root", args->root, "source: root on the source path at the warped time; "
+                                        "stride: along the source path at the style's speed")
+      ->check(CLI::IsMember({"source", "stride"}))->capture_default_str();
+  cmd->add_option("--time-map", args->time_map, "Write output frame -> source time (CSV)");
+  cmd->add_option("--model", args->model, "Model file (default: the bundled model)");
+  cmd->add_option("--out", args->out, "Output BVH")->required();
+  cmd->callback([args] {
+    if (!args->weights.empty() && args->weights.size() != args->styles.size())
+      Fail("--weights: expected " + std::to_string(args->styles.size()) + " values (one per --style), got " +
+           std::to_string(args->weights.size()));
+    const Model model = LoadModelOrExit(args->model);
+    Bvh layout;
+    const Clip source = LoadClipOrExit(args->source, &layout);
+    StylizeOptions options = args->options;
+    options.elastic = !args->rigid;
+    options.keep_content = !args->no_content;
+    options.root = args->root == "stride" ? RootMode::kStyleStride : RootMode::kSourceTime;
+    options.strength = ParseCurve(args->strength, "--strength");
+
+    const auto start = std::chrono::steady_clock::now();
+    std::vector<StyleBank> banks;
+    for (const std::string& path : args->styles) banks.push_back(BankOrExit(model, path));
+    if (!args->transition_to.empty()) banks.push_back(BankOrExit(model, args->transition_to));
+    std::vector<WeightedStyle> styles;
+    const double at = ParseSeconds(args->at, "--at"), over = ParseSeconds(args->over, "--over");
+    for (std::size_t i = 0; i < args->styles.size(); ++i) {
+      const double w = args->weights.empty() ? 1.0 : args->weights[i];
+      styles.push_back({&banks[i], args->transition_to.empty() ? Curve::Constant(w) : Curve::Ramp(w, 0, at, over)});
+    }
+    if (!args->transition_to.empty()) styles.push_back({&banks.back(), Curve::Ramp(0, 1, at, over)});
+    auto result = Stylize(model, source, styles, options);
+    if (!result.ok()) Fail(std::string(result.status().message()));
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+
+    auto bvh = BvhFromClip(result->clip, layout);
+    if (!bvh.ok()) Fail(std::string(bvh.status().message()));
+    if (auto s = WriteBvhFile(*bvh, args->out); !s.ok()) Fail(std::string(s.message()));
+    if (!args->time_map.empty()) {
+      std::ofstream csv(args->time_map);
+      csv << "output_frame,output_seconds,source_seconds\n";
+      for (std::size_t f = 0; f < result->source_time.size(); ++f)
+        csv << f << ',' << f / result->clip.frame_rate << ',' << result->source_time[f] << '\n';
+      if (!csv) Fail("could not write " + args->time_map);
+    }
+    std::printf("%s: %d frames from %d source frames, mean stretch %.3f (output/source duration), %.1f ms\n",
+                args->out.c_str(), result->clip.num_frames, source.num_frames, result->mean_stretch, ms);
+  });
+}
+
+}  // namespace motionstyle::cli

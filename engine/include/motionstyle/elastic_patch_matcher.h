@@ -1,0 +1,65 @@
+// The elastic patch search of METHOD.md: cut a whitened source into patches whose source
+// windows may be stretched or compressed, and pick for each the most similar style patch.
+//
+// Output time advances L frames per patch; patch k reads the source window
+// [start_k, start_k + length_k), resampled to L frames, and the next patch starts where it
+// ends. The chosen lengths are therefore a time warp of the source (the "time map").
+#pragma once
+
+#include <vector>
+
+#include "motionstyle/autoencoder.h"
+#include "motionstyle/style_bank.h"
+
+namespace motionstyle {
+
+struct ElasticSearch {
+  // Candidate source window lengths in frames; {L} alone is the rigid method.
+  std::vector<int> lengths;
+  // Tempo prior. Cosine similarity carries little tempo information (a slow and a fast step
+  // look alike once resampled), so the greedy choice alone moves the cadence only part of
+  // the way. When target_length > 0 each candidate's similarity is reduced by
+  //   tempo_weight * ((start + length - target_end) / L)^2,
+  // where target_end advances by target_length per patch: the warp is pulled toward a
+  // constant rate of target_length / L source frames per output frame (L times the style's
+  // cadence over the source's), and since the pull is on the accumulated position the
+  // 2-frame steps average out to that rate rather than rounding to the nearest step.
+  double target_length = 0;
+  double tempo_weight = 0;
+};
+
+// Candidate lengths for patch length L: L + k * step for every integer k with
+// |k * step| <= range * L (range 0 gives the rigid {L}).
+std::vector<int> CandidateLengths(int patch_frames, double range, int step);
+
+struct PatchChoice {
+  int source_start = 0;   // first source frame of the window
+  int source_length = 0;  // frames it spans (one of the candidate lengths)
+  int bank_patch = 0;     // index into StyleBank::patch_start
+  float similarity = 0;   // cosine similarity of the chosen pair
+};
+
+// The source time (in source frames) of every output frame of a plan of L-frame patches.
+struct TimeMap {
+  std::vector<double> source_frame;
+};
+
+struct PatchPlan {
+  std::vector<PatchChoice> patches;
+  // Seam patches: the i-th runs from the centre of patch i to the centre of patch i + 1 in
+  // output time (output frames i*L + L/2 ... + L - 1) and is matched rigidly along the time map.
+  std::vector<PatchChoice> seams;
+  TimeMap time_map;  // one entry per output frame, none past the source's last frame
+};
+
+// Searches `whitened_source` (frames x latent, at least one frame) against `bank`
+// exhaustively: for each patch in turn every candidate length against every bank patch, as
+// one matrix product, greedy in source order. Bank patches are scored in parallel blocks
+// (OpenMP) when the bank is large.
+PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search);
+
+// The whitened source sampled (linear interpolation, clamped to its last frame) at the given
+// fractional source frames.
+RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames, int count);
+
+}  // namespace motionstyle

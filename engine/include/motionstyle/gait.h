@@ -1,0 +1,34 @@
+// Reading a gait from joint positions: which joints are the feet, when they are planted, and
+// how many steps per second the clip takes. The style converter's tempo prior and the
+// quality report both rest on these.
+#pragma once
+
+#include <vector>
+
+#include "motionstyle/clip.h"
+#include "motionstyle/feature_layout.h"
+
+namespace motionstyle {
+
+// The two joints that touch the floor: the lowest left/right mirror pair of the layout's
+// reference pose (toes on the bandai skeleton, feet on the synthetic one). -1 when the skeleton has no
+// mirrored pair.
+struct FootJoints {
+  int left = -1;
+  int right = -1;
+  bool ok() const { return left >= 0 && right >= 0; }
+};
+FootJoints FindFeet(const FeatureLayout& layout);
+
+// Steps per second (two per gait cycle) of `clip`, from the autocorrelation of the feet's
+// separation along the walking direction, refined to a fraction of a frame. 0 when the clip
+// has no clear periodic gait (no cycle between 0.4 s and 3 s with an autocorrelation of at
+// least 0.3), for example standing or waving, or when it is shorter than two cycles would be.
+double Cadence(const FeatureLayout& layout, const Clip& clip);
+
+// Per frame and foot (frame-major, [left, right]): whether the foot is on the floor, that is
+// within `threshold` (clip units) of that foot's floor: its 2nd-percentile height over the
+// clip, which a single glitched frame cannot pull down.
+std::vector<bool> FootContacts(const FeatureLayout& layout, const Clip& clip, double threshold);
+
+}  // namespace motionstyle

@@ -1,0 +1,68 @@
+// A style clip prepared for the converter: what every stylisation against it needs, computed
+// once (the server caches these). Built from the clip and its mirror image, encoded with one
+// model; only valid with that model.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "motionstyle/autoencoder.h"
+#include "motionstyle/clip.h"
+#include "motionstyle/latent_statistics.h"
+#include "motionstyle/model.h"
+#include "motionstyle/tensor_file.h"
+
+namespace motionstyle {
+
+// Patch length the method uses: 16 frames at 30 frames/s, scaled with the frame rate.
+int DefaultPatchFrames(double frame_rate);
+
+// Shortest patch the converter accepts: half the encoder's kernel, rounded up. A shorter
+// patch would be swapped on the strength of frames it does not replace.
+int MinimumPatchFrames(const Model& model);
+
+struct StyleBank {
+  std::string model_id;        // Model::id of the model that encoded it
+  int patch_frames = 0;        // L
+  double frame_rate = 30;      // the model's
+  int clip_frames = 0;         // frames of the style clip (the mirror has as many)
+  // Steps per second of the style clip (gait.h), 0 when it has no clear gait. The elastic
+  // search pulls the source's timing toward it.
+  double cadence = 0;
+  LatentStatistics statistics;  // of the clip and its mirror together
+  // Whitened latents, frames x latent: the clip's frames, then the mirror's.
+  RowMatrixXf whitened;
+  // Root height per frame of `whitened` (the converter takes the output's height from the
+  // style frames it used).
+  std::vector<float> height;
+  // Horizontal root speed per frame of `whitened` (length units per frame): the style's own
+  // speed over ground, for RootMode::kStyleStride.
+  std::vector<float> speed;
+  // Every window of L frames (stride 1) that lies inside the clip or inside the mirror,
+  // flattened (L * latent values) and scaled to unit length, so one matrix product gives
+  // cosine similarities. Derived from `whitened`; not serialised.
+  RowMatrixXf patches;
+  std::vector<int> patch_start;  // row of `whitened` where each patch begins
+
+  int num_patches() const { return static_cast<int>(patch_start.size()); }
+  // Bytes held in memory (what a cache budget counts).
+  std::size_t MemoryBytes() const;
+};
+
+// The bank of `style` (any frame rate: resampled to the model's; it must have the model's
+// skeleton, and the error names the joints that differ). `patch_frames` 0 means the default.
+// INVALID_ARGUMENT when the patch is shorter than MinimumPatchFrames or the clip (at the
+// model's rate) is shorter than one patch.
+absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames = 0);
+
+// The serialised form (statistics, whitened latents, heights, speeds and the facts above) and back;
+// patches are rebuilt on load. `source` names the file in errors.
+TensorFile StyleBankToTensorFile(const StyleBank& bank);
+absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const std::string& source);
+absl::Status SaveStyleBank(const StyleBank& bank, const std::string& path);
+absl::StatusOr<StyleBank> LoadStyleBank(const std::string& path);
+
+}  // namespace motionstyle

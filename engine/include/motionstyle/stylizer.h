@@ -1,0 +1,92 @@
+// The style converter: a source clip in, the same motion in the manner and timing of one or
+// more style banks out (METHOD.md), with strength, transitions and blends.
+//
+// Pipeline: source -> features -> latents -> whiten with the source's own statistics ->
+// per style: elastic patch search and swap, seams cross-faded, colour with the style ->
+// all styles and the source mixed on one time base -> decode -> features -> clip.
+//
+// One time base for everything. Each style's elastic search gives its own time map (output
+// frame -> source time). Mixing happens in *source* time: at source time s each style
+// contributes its stylised latent at the output frame that maps to s, and the output's
+// playback rate at s (output frames per source frame) is the same mix of the styles' rates,
+// with strength pulling it toward 1 (the source's own timing). The output's frames are then
+// taken uniformly along the integral of that rate. So a transition from style A to style B,
+// or from the source to a style, changes tempo gradually, the output stays continuous, and
+// strength 0 is the source frame for frame.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "motionstyle/clip.h"
+#include "motionstyle/curve.h"
+#include "motionstyle/foot_contact_cleanup.h"
+#include "motionstyle/model.h"
+#include "motionstyle/style_bank.h"
+
+namespace motionstyle {
+
+// Where the output's root travels.
+enum class RootMode {
+  // On the source's path at the warped source time: where gameplay put it, at the output's
+  // timing (the method's choice).
+  kSourceTime,
+  // Along the source's path, but advancing at the style's own speed over ground (the
+  // speed of the style frames used), so the stride and the root agree and feet slide less;
+  // the root arrives at the path's points at different times than the source did. Cut at the
+  // end of the source path.
+  kStyleStride,
+};
+
+struct StylizeOptions {
+  bool elastic = true;               // false: the rigid method (no stretching)
+  double stretch_range = 0.25;       // candidates within +-25 % of the patch length
+  double stretch_step_seconds = 2.0 / 30;  // 2 frames at 30 frames/s
+  // Weight of the tempo prior (elastic_patch_matcher.h), with the target rate taken from the
+  // style's and source's cadences (gait.h); 0 is the plain greedy search. No prior is used
+  // when either clip has no clear gait.
+  double tempo_weight = 2.0;
+  // Add the source's slow latent component back after colouring: a moving average of
+  // `content_window_seconds` of the source's latents, minus the mean of the source's and its
+  // mirror's latent means. Colouring with a straight walk's covariance squashes the latent
+  // directions a turn lives in; this restores the turn (and any lasting left/right lean)
+  // while the style's own symmetric posture is kept.
+  bool keep_content = true;
+  double content_window_seconds = 1.0;
+  // Gaussian smoothing of the decoded rotations over time (standard deviation in frames),
+  // weighted by the strength. The decoder adds jitter; 0 turns it off.
+  double smoothing_frames = 1.0;
+  RootMode root = RootMode::kSourceTime;
+  // Foot-contact clean-up of the result (foot_contact_cleanup.h), weighted by the strength.
+  bool clean_up_feet = true;
+  FootCleanupOptions feet;
+  Curve strength = Curve::Constant(1);  // 0 = the source's reconstruction, 1 = full style
+};
+
+// One style of a mix, with its weight over source time (seconds). Weights are normalised to
+// sum to one at every time.
+struct WeightedStyle {
+  const StyleBank* bank = nullptr;
+  Curve weight = Curve::Constant(1);
+};
+
+struct StylizedClip {
+  Clip clip;  // on the source's skeleton and at its frame rate
+  // Per frame of `clip`: the source time it shows, in seconds from the source's first frame.
+  std::vector<double> source_time;
+  // Output duration over source duration (> 1: the output is slower than the source).
+  double mean_stretch = 1;
+};
+
+// Checks the options and styles against the model: INVALID_ARGUMENT naming the option (a
+// stretch range outside (0, 1), a non-positive step, a negative weight, weights that sum to
+// zero, a strength outside [0, 1], a bank made with another model or patch length).
+absl::Status CheckStylizeRequest(const Model& model, const std::vector<WeightedStyle>& styles,
+                                 const StylizeOptions& options);
+
+// Stylises `source` (any frame rate: converted at the model's, returned at its own; it must
+// have the model's skeleton, and the error names the joints that differ).
+absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, const std::vector<WeightedStyle>& styles,
+                                     const StylizeOptions& options);
+
+}  // namespace motionstyle

@@ -1,0 +1,115 @@
+#include "motionstyle/gait.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace motionstyle {
+namespace {
+
+// World positions of every joint in the layout's reference pose (its mean rotations). Not the
+// zero-rotation pose: some exporters (bandai) rest their bones along X, lying down.
+std::vector<Vec3> ReferencePositions(const FeatureLayout& layout) {
+  const Skeleton& skeleton = layout.skeleton;
+  const int n = skeleton.num_joints();
+  std::vector<Quat> rotations(n, Quat::Identity()), world_rotations(n);
+  for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) rotations[layout.rotating_joints[i]] = layout.reference[i];
+  std::vector<Vec3> world(n);
+  ForwardKinematics(skeleton, rotations.data(), skeleton.offsets.data(), world_rotations.data(), world.data());
+  return world;
+}
+
+// Lag (in frames, fractional) of the highest autocorrelation peak of `x` between min_lag and
+// max_lag, or 0 when no peak reaches `min_correlation`.
+double AutocorrelationPeriod(const std::vector<double>& x, int min_lag, int max_lag, double min_correlation) {
+  const int n = static_cast<int>(x.size());
+  max_lag = std::min(max_lag, n / 2);
+  if (max_lag <= min_lag + 1) return 0;
+  double mean = 0;
+  for (double v : x) mean += v;
+  mean /= n;
+  std::vector<double> centred(n);
+  for (int i = 0; i < n; ++i) centred[i] = x[i] - mean;
+  // Normalised per lag (a Pearson correlation of the overlapping parts), so the shorter
+  // overlap of long lags is not penalised.
+  auto correlation = [&](int lag) {
+    double xy = 0, xx = 0, yy = 0;
+    for (int i = 0; i + lag < n; ++i) {
+      xy += centred[i] * centred[i + lag];
+      xx += centred[i] * centred[i];
+      yy += centred[i + lag] * centred[i + lag];
+    }
+    return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
+  };
+  std::vector<double> r(max_lag + 2);
+  for (int lag = min_lag - 1; lag <= max_lag + 1; ++lag) r[lag] = correlation(lag);
+  // The first local maximum that clears the bar: later peaks are its multiples.
+  for (int lag = min_lag; lag <= max_lag; ++lag) {
+    if (r[lag] < min_correlation || r[lag] < r[lag - 1] || r[lag] < r[lag + 1]) continue;
+    const double a = r[lag - 1], b = r[lag], c = r[lag + 1];
+    const double curvature = a - 2 * b + c;
+    const double shift = curvature < 0 ? 0.5 * (a - c) / curvature : 0;
+    return lag + std::clamp(shift, -0.5, 0.5);
+  }
+  return 0;
+}
+
+}  // namespace
+
+FootJoints FindFeet(const FeatureLayout& layout) {
+  const std::vector<Vec3> rest = ReferencePositions(layout);
+  FootJoints feet;
+  double lowest = INFINITY;
+  for (int j = 0; j < layout.skeleton.num_joints(); ++j) {
+    const int partner = layout.mirror_partner[j];
+    if (partner == j) continue;
+    const double height = std::max(rest[j].dot(kUp), rest[partner].dot(kUp));
+    // Left is the side of the lateral axis (+X on a skeleton facing +Z).
+    if (height < lowest - 1e-9 && rest[j].x() > rest[partner].x()) {
+      lowest = height;
+      feet = {j, partner};
+    }
+  }
+  return feet;
+}
+
+double Cadence(const FeatureLayout& layout, const Clip& clip) {
+  const FootJoints feet = FindFeet(layout);
+  if (!feet.ok() || clip.num_frames < 8) return 0;
+  const int joints = clip.num_joints();
+  std::vector<Quat> world_rotations(joints);
+  std::vector<Vec3> positions(joints);
+  std::vector<double> separation(clip.num_frames);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    ForwardKinematics(clip.skeleton, &clip.rotation(f, 0), &clip.translation(f, 0), world_rotations.data(),
+                      positions.data());
+    const double heading = HeadingOf(layout, world_rotations[layout.trajectory_joint]);
+    const Vec3 forward(std::sin(heading), 0, std::cos(heading));
+    separation[f] = (positions[feet.left] - positions[feet.right]).dot(forward);
+  }
+  const double fps = clip.frame_rate;
+  const double period = AutocorrelationPeriod(separation, static_cast<int>(std::floor(0.4 * fps)),
+                                              static_cast<int>(std::ceil(3.0 * fps)), 0.3);
+  return period > 0 ? 2 * fps / period : 0;
+}
+
+std::vector<bool> FootContacts(const FeatureLayout& layout, const Clip& clip, double threshold) {
+  const FootJoints feet = FindFeet(layout);
+  std::vector<bool> contacts(2 * static_cast<std::size_t>(clip.num_frames), false);
+  if (!feet.ok() || clip.num_frames == 0) return contacts;
+  const std::vector<Vec3> world = WorldPositions(clip);
+  const int joints = clip.num_joints();
+  const int foot[2] = {feet.left, feet.right};
+  for (int side = 0; side < 2; ++side) {
+    std::vector<double> height(clip.num_frames);
+    for (int f = 0; f < clip.num_frames; ++f)
+      height[f] = world[static_cast<std::size_t>(f) * joints + foot[side]].dot(kUp);
+    std::vector<double> sorted = height;
+    const auto nth = sorted.begin() + static_cast<long>(0.02 * (clip.num_frames - 1));
+    std::nth_element(sorted.begin(), nth, sorted.end());
+    const double floor = *nth;
+    for (int f = 0; f < clip.num_frames; ++f) contacts[2 * static_cast<std::size_t>(f) + side] = height[f] <= floor + threshold;
+  }
+  return contacts;
+}
+
+}  // namespace motionstyle

@@ -1,0 +1,194 @@
+#include "motionstyle/style_bank.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+#include "motionstyle/features.h"
+#include "motionstyle/gait.h"
+#include "motionstyle/mirror.h"
+#include "motionstyle/motion_codec.h"
+
+namespace motionstyle {
+namespace {
+
+constexpr char kFormat[] = "motionstyle-style-bank";
+constexpr int kVersion = 1;
+
+// Unit-length flattened windows of L frames inside each of the two halves of `whitened`.
+void BuildPatches(StyleBank* bank) {
+  const int L = bank->patch_frames;
+  const int latent = static_cast<int>(bank->whitened.cols());
+  bank->patch_start.clear();
+  for (int half = 0; half < 2; ++half)
+    for (int start = 0; start + L <= bank->clip_frames; ++start) bank->patch_start.push_back(half * bank->clip_frames + start);
+  bank->patches.resize(bank->num_patches(), static_cast<Eigen::Index>(L) * latent);
+  for (int p = 0; p < bank->num_patches(); ++p) {
+    // Rows of a row-major matrix are contiguous, so a window is one flat run of values.
+    const Eigen::Map<const Eigen::RowVectorXf> window(bank->whitened.row(bank->patch_start[p]).data(),
+                                                     static_cast<Eigen::Index>(L) * latent);
+    const float norm = window.norm();
+    bank->patches.row(p) = norm > 0 ? (window / norm).eval() : window.eval();
+  }
+}
+
+std::vector<double> Values(const Eigen::Ref<const Eigen::MatrixXf>& m) {
+  std::vector<double> out;
+  out.reserve(m.size());
+  for (Eigen::Index r = 0; r < m.rows(); ++r)
+    for (Eigen::Index c = 0; c < m.cols(); ++c) out.push_back(m(r, c));
+  return out;
+}
+
+Tensor F32(std::vector<std::int64_t> shape, std::vector<double> values) {
+  Tensor t;
+  t.dtype = DType::kF32;
+  t.shape = std::move(shape);
+  t.values = std::move(values);
+  return t;
+}
+
+}  // namespace
+
+int DefaultPatchFrames(double frame_rate) { return std::max(1, static_cast<int>(std::lround(16 * frame_rate / 30))); }
+
+int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) / 2; }
+
+std::size_t StyleBank::MemoryBytes() const {
+  return sizeof(StyleBank) + model_id.size() +
+         sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() +
+                          whitened.size() + height.size() + speed.size() + patches.size()) +
+         sizeof(int) * patch_start.size();
+}
+
+absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames) {
+  const FeatureLayout& layout = model.layout;
+  if (patch_frames == 0) patch_frames = DefaultPatchFrames(layout.frame_rate);
+  if (patch_frames < MinimumPatchFrames(model))
+    return absl::InvalidArgumentError(absl::StrCat("patch of ", patch_frames, " frames is too short for the encoder's ",
+                                                   model.weights.kernel, "-frame kernel: at least ",
+                                                   MinimumPatchFrames(model), " frames"));
+  const Clip clip = std::abs(style.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate
+                        ? Resample(style, layout.frame_rate)
+                        : style;
+  if (clip.num_frames < patch_frames)
+    return absl::InvalidArgumentError(absl::StrCat("style clip has ", clip.num_frames, " frames at ", layout.frame_rate,
+                                                   " frames/s, shorter than one patch of ", patch_frames, " frames"));
+  auto features = ToFeatures(layout, clip);
+  if (!features.ok()) return absl::InvalidArgumentError(absl::StrCat("style: ", features.status().message()));
+  auto mirrored = ToFeatures(layout, MirrorClip(MakeMirror(layout), layout, clip));
+  if (!mirrored.ok()) return mirrored.status();
+
+  const RowMatrixXf z = EncodeFeatures(model, *features), zm = EncodeFeatures(model, *mirrored);
+  StyleBank bank;
+  bank.model_id = model.id;
+  bank.patch_frames = patch_frames;
+  bank.frame_rate = layout.frame_rate;
+  bank.clip_frames = clip.num_frames;
+  bank.cadence = Cadence(layout, clip);
+  bank.statistics = FitLatentStatistics({&z, &zm});
+  bank.whitened.resize(2 * z.rows(), z.cols());
+  bank.whitened << Whiten(bank.statistics, z), Whiten(bank.statistics, zm);
+  for (const Features* f : {&*features, &*mirrored})
+    for (int i = 0; i < f->num_frames(); ++i) {
+      bank.height.push_back(static_cast<float>(f->trajectory(i, kHeight)));
+      bank.speed.push_back(static_cast<float>(std::hypot(f->trajectory(i, kForwardVelocity), f->trajectory(i, kLeftVelocity))));
+    }
+  BuildPatches(&bank);
+  return bank;
+}
+
+TensorFile StyleBankToTensorFile(const StyleBank& bank) {
+  const std::int64_t latent = bank.whitened.cols();
+  TensorFile file;
+  file.tensors["statistics.mean"] = F32({latent}, Values(bank.statistics.mean));
+  file.tensors["statistics.whiten"] = F32({latent, latent}, Values(bank.statistics.whiten));
+  file.tensors["statistics.colour"] = F32({latent, latent}, Values(bank.statistics.colour));
+  file.tensors["whitened"] = F32({bank.whitened.rows(), latent}, Values(bank.whitened));
+  file.tensors["height"] = F32({static_cast<std::int64_t>(bank.height.size())},
+                               std::vector<double>(bank.height.begin(), bank.height.end()));
+  file.tensors["speed"] = F32({static_cast<std::int64_t>(bank.speed.size())},
+                              std::vector<double>(bank.speed.begin(), bank.speed.end()));
+  file.metadata["format"] = kFormat;
+  file.metadata["version"] = std::to_string(kVersion);
+  file.metadata["model_id"] = bank.model_id;
+  file.metadata["patch_frames"] = std::to_string(bank.patch_frames);
+  file.metadata["frame_rate"] = absl::StrCat(bank.frame_rate);
+  file.metadata["clip_frames"] = std::to_string(bank.clip_frames);
+  file.metadata["cadence"] = absl::StrCat(bank.cadence);
+  return file;
+}
+
+absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const std::string& source) {
+  auto error = [&](const std::string& what) { return absl::InvalidArgumentError(absl::StrCat(source, ": ", what)); };
+  auto meta = [&](const std::string& key) -> const std::string* {
+    auto it = file.metadata.find(key);
+    return it == file.metadata.end() ? nullptr : &it->second;
+  };
+  const std::string* format = meta("format");
+  if (format == nullptr || *format != kFormat) return error(absl::StrCat("not a style bank (metadata format is not '", kFormat, "')"));
+  const std::string* version = meta("version");
+  if (version == nullptr || *version != std::to_string(kVersion))
+    return error(absl::StrCat("style bank version ", version ? *version : "none", ", this build reads ", kVersion));
+  StyleBank bank;
+  for (const char* key : {"model_id", "patch_frames", "frame_rate", "clip_frames", "cadence"})
+    if (meta(key) == nullptr) return error(absl::StrCat("missing metadata '", key, "'"));
+  try {
+    bank.model_id = *meta("model_id");
+    bank.patch_frames = std::stoi(*meta("patch_frames"));
+    bank.frame_rate = std::stod(*meta("frame_rate"));
+    bank.clip_frames = std::stoi(*meta("clip_frames"));
+    bank.cadence = std::stod(*meta("cadence"));
+  } catch (const std::exception&) {
+    return error("metadata patch_frames, frame_rate, clip_frames or cadence is not a number");
+  }
+  auto tensor = [&](const std::string& name) -> const Tensor* {
+    auto it = file.tensors.find(name);
+    return it == file.tensors.end() ? nullptr : &it->second;
+  };
+  const Tensor* mean = tensor("statistics.mean");
+  const Tensor* whiten = tensor("statistics.whiten");
+  const Tensor* colour = tensor("statistics.colour");
+  const Tensor* whitened = tensor("whitened");
+  const Tensor* height = tensor("height");
+  const Tensor* speed = tensor("speed");
+  if (!mean || !whiten || !colour || !whitened || !height || !speed) return error("missing one of the style bank's tensors");
+  if (mean->shape.size() != 1) return error("statistics.mean must have one dimension");
+  const std::int64_t latent = mean->shape[0];
+  const std::int64_t frames = 2 * static_cast<std::int64_t>(bank.clip_frames);
+  auto expect = [&](const Tensor* t, const std::string& name, std::vector<std::int64_t> shape) -> absl::Status {
+    if (t->shape == shape) return absl::OkStatus();
+    return error(absl::StrCat(name, " has the wrong shape for ", bank.clip_frames, " frames of ", latent, " latents"));
+  };
+  for (auto s : {expect(whiten, "statistics.whiten", {latent, latent}), expect(colour, "statistics.colour", {latent, latent}),
+                 expect(whitened, "whitened", {frames, latent}), expect(height, "height", {frames}),
+                 expect(speed, "speed", {frames})})
+    if (!s.ok()) return s;
+  if (bank.patch_frames < 1 || bank.clip_frames < bank.patch_frames || bank.frame_rate <= 0)
+    return error("patch_frames, clip_frames or frame_rate out of range");
+  auto matrix = [](const Tensor& t, Eigen::Index rows, Eigen::Index cols) {
+    Eigen::MatrixXf m(rows, cols);
+    for (Eigen::Index r = 0; r < rows; ++r)
+      for (Eigen::Index c = 0; c < cols; ++c) m(r, c) = static_cast<float>(t.values[r * cols + c]);
+    return m;
+  };
+  bank.statistics.mean = matrix(*mean, 1, latent);
+  bank.statistics.whiten = matrix(*whiten, latent, latent);
+  bank.statistics.colour = matrix(*colour, latent, latent);
+  bank.whitened = matrix(*whitened, frames, latent);
+  bank.height.assign(height->values.begin(), height->values.end());
+  bank.speed.assign(speed->values.begin(), speed->values.end());
+  BuildPatches(&bank);
+  return bank;
+}
+
+absl::Status SaveStyleBank(const StyleBank& bank, const std::string& path) {
+  return WriteTensorFile(StyleBankToTensorFile(bank), path);
+}
+
+absl::StatusOr<StyleBank> LoadStyleBank(const std::string& path) {
+  auto file = ReadTensorFile(path);
+  if (!file.ok()) return file.status();
+  return StyleBankFromTensorFile(*file, path);
+}
+
+}  // namespace motionstyle

@@ -1,0 +1,79 @@
+#include "synthetic_model.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include <unistd.h>
+
+#include "motionstyle/trainer.h"
+
+namespace motionstyle::testing {
+
+Bvh SyntheticBvhLayout() {
+  Bvh layout;
+  const Skeleton s = SyntheticSkeleton();
+  for (int j = 0; j < s.num_joints(); ++j) {
+    BvhJoint joint;
+    joint.name = s.names[j];
+    joint.parent = s.parents[j];
+    joint.offset = s.offsets[j];
+    joint.has_end_site = s.has_end_site[j];
+    joint.end_site_offset = s.end_sites[j];
+    if (j == 0) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
+    layout.joints.push_back(joint);
+  }
+  return layout;
+}
+
+TrainingData WriteAndLoadSyntheticWalks(const std::string& folder, const std::vector<SyntheticWalk>& walks,
+                                        double validation_fraction) {
+  std::filesystem::remove_all(folder);
+  std::filesystem::create_directories(folder);
+  const Bvh layout = SyntheticBvhLayout();
+  for (std::size_t i = 0; i < walks.size(); ++i) {
+    auto bvh = BvhFromClip(MakeSyntheticWalk(walks[i]), layout);
+    if (!bvh.ok()) throw std::runtime_error(std::string(bvh.status().message()));
+    const auto status = WriteBvhFile(*bvh, folder + "/walk_" + std::to_string(i) + ".bvh");
+    if (!status.ok()) throw std::runtime_error(std::string(status.message()));
+  }
+  auto data = LoadTrainingData({folder}, validation_fraction, [](const std::string&) {});
+  if (!data.ok()) throw std::runtime_error(std::string(data.status().message()));
+  return *std::move(data);
+}
+
+const Model& SyntheticModel() {
+  static const Model model = [] {
+    std::vector<SyntheticWalk> walks;
+    for (int i = 0; i < 13; ++i) {
+      SyntheticWalk walk;
+      walk.frames = 240;
+      walk.cadence = 1.3 + 0.1 * i;
+      walk.speed = 80 + 5 * i;
+      walk.turn_rate = 0.08 * (i % 5 - 2);
+      walk.arm_swing = 0.3 + 0.03 * i;
+      walk.phase = i;
+      walks.push_back(walk);
+    }
+    // One folder per process: ctest runs test programs in parallel.
+    const std::string folder = (std::filesystem::temp_directory_path() /
+                                ("motionstyle_synthetic_model_" + std::to_string(getpid()))).string();
+    const TrainingData data = WriteAndLoadSyntheticWalks(folder, walks, 0.1);
+    std::filesystem::remove_all(folder);
+    TrainOptions options;
+    options.shape.hidden = 64;
+    options.shape.latent = 16;
+    options.batch_size = 8;
+    options.window = 120;
+    options.steps = 400;
+    options.learning_rate = 3e-3f;
+    auto result = Train(data, options);
+    if (!result.ok()) throw std::runtime_error(std::string(result.status().message()));
+    Model m = result->model;
+    m.id = "synthetic-test-model";
+    return m;
+  }();
+  return model;
+}
+
+}  // namespace motionstyle::testing
