@@ -55,7 +55,7 @@ void AddStylizeCommand(CLI::App& app) {
                 time_map;
     std::vector<std::string> styles;
     std::vector<double> weights;
-    bool rigid = false, no_content = false;
+    bool rigid = false, no_content = false, no_feet = false;
     StylizeOptions options;
   };
   auto args = std::make_shared<Args>();
@@ -77,6 +77,9 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_flag("--no-keep-content", args->no_content, "Do not add the source's slow latent component back");
   cmd->add_option("--smoothing", args->options.smoothing_frames, "Gaussian smoothing of rotations (frames, 0 = off)")
       ->capture_default_str();
+  cmd->add_flag("--no-clean-feet", args->no_feet, "Skip the foot-contact clean-up (two-bone IK on contacts)");
+  cmd->add_option("--foot-strength", args->options.feet.strength, "Pull of the foot clean-up during contacts (0..1)")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_option("--root", args->root, "source: root on the source path at the warped time; "
                                         "stride: along the source path at the style's speed")
       ->check(CLI::IsMember({"source", "stride"}))->capture_default_str();
@@ -93,6 +96,7 @@ void AddStylizeCommand(CLI::App& app) {
     StylizeOptions options = args->options;
     options.elastic = !args->rigid;
     options.keep_content = !args->no_content;
+    options.clean_up_feet = !args->no_feet;
     options.root = args->root == "stride" ? RootMode::kStyleStride : RootMode::kSourceTime;
     options.strength = ParseCurve(args->strength, "--strength");
 

@@ -91,6 +91,23 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x) {
   return autoencoder_internal::Encode(w, x);
 }
 
+Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride) {
+  using namespace autoencoder_internal;
+  CheckWeights(w, x.cols());
+  if (stride < 1) throw std::invalid_argument("autoencoder: stride must be positive");
+  const int pad = w.kernel / 2;
+  RowMatrixXf padded(x.rows() + 2 * pad, x.cols());
+  CopyPadded(x, pad, padded);
+  // Every stride-th im2col window: the windows view with its rows `stride` buffer rows apart.
+  const Index rows = (x.rows() + stride - 1) / stride;
+  const Windows<float> windows(padded.data(), rows, w.kernel * x.cols(), Eigen::OuterStride<>(stride * x.cols()));
+  RowMatrixXf h = windows * w.w1.transpose();
+  AddBiasRelu(h, w.b1);
+  RowMatrixXf z(rows, w.w2.rows());
+  EncoderLatent(w, h, z);
+  return z.colwise().mean();
+}
+
 RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z) {
   return autoencoder_internal::Decode(w, z);
 }

@@ -28,7 +28,10 @@ double SafeAcos(double x) { return std::acos(std::clamp(x, -1.0, 1.0)); }
 // Rotates hip and knee (local rotations of one frame) so the ankle moves to `target`, as in
 // the two-joint IK of Holden's game-animation notes: first the knee opens or closes to give the
 // hip-ankle distance, then the hip swings the chain onto the target's direction.
-void SolveTwoBone(const Leg& leg, const Vec3& target, const std::vector<Quat>& world_rotation,
+// The knee bends in the plane of the hip-ankle line and the character's `forward`
+// direction, not the plane through the current knee: on a nearly straight leg that plane
+// follows rounding noise and the knee would flip behind the leg from frame to frame.
+void SolveTwoBone(const Leg& leg, const Vec3& target, const Vec3& forward, const std::vector<Quat>& world_rotation,
                   const std::vector<Vec3>& world_position, Quat* hip_local, Quat* knee_local) {
   const Vec3 a = world_position[leg.hip], b = world_position[leg.knee], c = world_position[leg.ankle];
   const double lab = (b - a).norm(), lcb = (b - c).norm();
@@ -39,9 +42,8 @@ void SolveTwoBone(const Leg& leg, const Vec3& target, const std::vector<Quat>& w
   const double ac_ab_0 = SafeAcos(ac.dot(ab)), ba_bc_0 = SafeAcos(ba.dot(bc)), ac_at_0 = SafeAcos(ac.dot(at));
   const double ac_ab_1 = SafeAcos((lcb * lcb - lab * lab - lat * lat) / (-2 * lab * lat));
   const double ba_bc_1 = SafeAcos((lat * lat - lab * lab - lcb * lcb) / (-2 * lab * lcb));
-  Vec3 axis0 = ac.cross(ab);
-  // A straight leg has no bending plane of its own: bend it forward like a knee.
-  if (axis0.norm() < 1e-9) axis0 = world_rotation[leg.hip] * Vec3::UnitX();
+  Vec3 axis0 = ac.cross(forward);
+  if (axis0.norm() < 1e-9) return;  // the leg points along `forward`: no knee plane to use
   axis0.normalize();
   Vec3 axis1 = ac.cross(at);
   const bool swing = axis1.norm() > 1e-9;
@@ -88,6 +90,8 @@ Clip CleanUpFootContacts(const FeatureLayout& layout, const Clip& clip, const Fo
           if (w <= shift_weight[k]) continue;  // a neighbouring contact pulls harder here
           Vec3 d = anchor - position(g, legs[side].contact);
           d.y() = 0;
+          // Capped rather than cut off, so the pull stays continuous as the distance grows.
+          if (d.norm() > options.max_correction) d *= options.max_correction / d.norm();
           shift[k] = w * d;
           shift_weight[k] = w;
         }
@@ -107,8 +111,10 @@ Clip CleanUpFootContacts(const FeatureLayout& layout, const Clip& clip, const Fo
       ForwardKinematics(out.skeleton, &out.rotation(f, 0), &out.translation(f, 0), world_rotation.data(),
                         world_position.data());
       const Quat ankle_world = world_rotation[leg.ankle];
-      SolveTwoBone(leg, world_position[leg.ankle] + d, world_rotation, world_position, &out.rotation(f, leg.hip),
-                   &out.rotation(f, leg.knee));
+      const double heading = HeadingOf(layout, world_rotation[layout.trajectory_joint]);
+      const Vec3 forward(std::sin(heading), 0, std::cos(heading));
+      SolveTwoBone(leg, world_position[leg.ankle] + d, forward, world_rotation, world_position,
+                   &out.rotation(f, leg.hip), &out.rotation(f, leg.knee));
       // Keep the ankle's world orientation, so the foot below it moves rigidly with the ankle.
       ForwardKinematics(out.skeleton, &out.rotation(f, 0), &out.translation(f, 0), world_rotation.data(),
                         world_position.data());

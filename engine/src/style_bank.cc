@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "motionstyle/features.h"
 #include "motionstyle/gait.h"
 #include "motionstyle/mirror.h"
@@ -112,9 +113,10 @@ TensorFile StyleBankToTensorFile(const StyleBank& bank) {
   file.metadata["version"] = std::to_string(kVersion);
   file.metadata["model_id"] = bank.model_id;
   file.metadata["patch_frames"] = std::to_string(bank.patch_frames);
-  file.metadata["frame_rate"] = absl::StrCat(bank.frame_rate);
+  // %.17g: the values must read back exactly (StrCat keeps only 6 digits).
+  file.metadata["frame_rate"] = absl::StrFormat("%.17g", bank.frame_rate);
   file.metadata["clip_frames"] = std::to_string(bank.clip_frames);
-  file.metadata["cadence"] = absl::StrCat(bank.cadence);
+  file.metadata["cadence"] = absl::StrFormat("%.17g", bank.cadence);
   return file;
 }
 

@@ -14,6 +14,8 @@
 namespace motionstyle {
 namespace {
 
+constexpr int kMirrorMeanStride = 4;
+
 // One style's result on its own output time base.
 struct StyledSequence {
   RowMatrixXf latent;           // output frames x latent, coloured with the style
@@ -261,8 +263,11 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
   if (options.keep_content) {
     auto mirrored = ToFeatures(layout, MirrorClip(MakeMirror(layout), layout, clip));
     if (!mirrored.ok()) return mirrored.status();
-    const Eigen::RowVectorXf symmetric_mean =
-        0.5f * (source_latent.colwise().mean() + EncodeFeatures(model, *mirrored).colwise().mean());
+    // The mirror's mean from every 4th frame: a quarter of an encode, within rounding of the
+    // full mean for anything longer than a step.
+    const Eigen::RowVectorXf mirrored_mean =
+        MeanLatent(model.weights, model.normalisation.Apply(mirrored->pose), kMirrorMeanStride);
+    const Eigen::RowVectorXf symmetric_mean = 0.5f * (source_latent.colwise().mean() + mirrored_mean);
     slow = MovingAverage(source_latent, content_window);
     slow.rowwise() -= symmetric_mean;
   }

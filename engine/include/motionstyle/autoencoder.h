@@ -50,6 +50,11 @@ struct AutoencoderWeights {
 // Encodes a sequence (frames x pose_dim, normalised) to latents (frames x latent).
 RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x);
 
+// The mean over frames 0, stride, 2 stride, ... of Encode(w, x): the same windows, a
+// stride-th of the work. For stride > 1 an estimate of the sequence's mean latent, for
+// callers that need only that (the converter's symmetric mean).
+Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride);
+
 // Decodes latents (frames x latent) to normalised features (frames x pose_dim).
 RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z);
 

@@ -20,6 +20,9 @@ struct FootCleanupOptions {
   // so the default pulls half way (it lands near real skating; see bench/RESULTS.md).
   double strength = 0.5;
   int min_contact_frames = 3;      // shorter touches are left alone
+  // Largest correction (clip units, cm for the bundled data). A foot that glides far along
+  // the floor would otherwise have the leg yanked back toward an anchor it left long ago.
+  double max_correction = 10.0;
   int ramp_frames = 3;             // frames before and after a contact over which the pull fades
 };
 
