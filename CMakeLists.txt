@@ -42,6 +42,18 @@ set(MOTIONSTYLE_DEFAULT_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/models/default.safete
 
 add_subdirectory(engine)
 
+# The service: protocol, server and client, thin layers over the engine.
+option(MOTIONSTYLE_BUILD_SERVICE "Build the gRPC server and client" ON)
+if(MOTIONSTYLE_BUILD_SERVICE)
+  find_package(Protobuf REQUIRED)
+  find_package(gRPC CONFIG REQUIRED)
+  find_package(prometheus-cpp CONFIG REQUIRED)
+  find_package(spdlog REQUIRED)
+  add_subdirectory(proto)
+  add_subdirectory(server)
+  add_subdirectory(client)
+endif()
+
 if(MOTIONSTYLE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

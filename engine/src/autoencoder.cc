@@ -91,6 +91,45 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x) {
   return autoencoder_internal::Encode(w, x);
 }
 
+RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count) {
+  using namespace autoencoder_internal;
+  CheckWeights(w, x.cols());
+  const int pad = w.kernel / 2;
+  const int n = static_cast<int>(x.rows());
+  RowMatrixXf context = RowMatrixXf::Zero(count + 2 * pad, x.cols());
+  for (int r = 0; r < count + 2 * pad; ++r)
+    if (const int f = first - pad + r; f >= 0 && f < n) context.row(r) = x.row(f);
+  RowMatrixXf h = WindowsOf(context, w.kernel) * w.w1.transpose();
+  AddBiasRelu(h, w.b1);
+  RowMatrixXf z(count, w.w2.rows());
+  EncoderLatent(w, h, z);
+  return z;
+}
+
+RowMatrixXf DecoderKernel(const AutoencoderWeights& w) {
+  using namespace autoencoder_internal;
+  RowMatrixXf wt(w.kernel * w.w1.rows(), PoseDim(w));
+  FlippedTransposedKernel(w.w1, w.kernel, wt);
+  return wt;
+}
+
+RowMatrixXf DecodeWindow(const AutoencoderWeights& w, const RowMatrixXf& kernel, const RowMatrixXf& z, int first,
+                         int count) {
+  using namespace autoencoder_internal;
+  CheckWeights(w, PoseDim(w));
+  const int pad = w.kernel / 2;
+  const int n = static_cast<int>(z.rows());
+  const int lo = std::max(0, first - pad), hi = std::min(n, first + count + pad);
+  RowMatrixXf v = RowMatrixXf::Zero(count + 2 * pad, w.w1.rows());
+  if (hi > lo) {
+    RowMatrixXf u(hi - lo, w.w1.rows());
+    DecoderHidden(w, z.middleRows(lo, hi - lo), u);
+    u.rowwise() -= w.b1.transpose();
+    v.middleRows(lo - (first - pad), hi - lo) = u;
+  }
+  return WindowsOf(v, w.kernel) * kernel;
+}
+
 Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride) {
   using namespace autoencoder_internal;
   CheckWeights(w, x.cols());

@@ -81,40 +81,55 @@ RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames,
   return out;
 }
 
+PatchChoice ChooseElasticPatch(const RowMatrixXf& whitened, int start, const StyleBank& bank,
+                               const ElasticSearch& search, double target_end) {
+  const int L = bank.patch_frames;
+  const int n_lengths = static_cast<int>(search.lengths.size());
+  std::vector<double> frames(static_cast<std::size_t>(n_lengths) * L);
+  for (int c = 0; c < n_lengths; ++c)
+    for (int i = 0; i < L; ++i) frames[c * L + i] = start + static_cast<double>(i) * search.lengths[c] / L;
+  const std::vector<BestMatch> best = BestMatches(Candidates(whitened, frames, L), bank);
+  int chosen = 0;
+  double chosen_score = -std::numeric_limits<double>::infinity();
+  for (int c = 0; c < n_lengths; ++c) {
+    double score = best[c].similarity;
+    if (search.target_length > 0) {
+      const double drift = (start + search.lengths[c] - target_end) / L;
+      score -= search.tempo_weight * drift * drift;
+    }
+    if (score > chosen_score) chosen_score = score, chosen = c;
+  }
+  return {start, search.lengths[chosen], best[chosen].patch, best[chosen].similarity};
+}
+
+std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::vector<double>& frames,
+                                      const StyleBank& bank) {
+  const int L = bank.patch_frames;
+  const std::vector<BestMatch> best = BestMatches(Candidates(whitened, frames, L), bank);
+  std::vector<PatchChoice> out;
+  for (std::size_t i = 0; i < best.size(); ++i)
+    out.push_back({static_cast<int>(frames[i * L]), L, best[i].patch, best[i].similarity});
+  return out;
+}
+
 PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search) {
   const int L = bank.patch_frames;
   const double last = static_cast<double>(whitened_source.rows() - 1);
-  const int n_lengths = static_cast<int>(search.lengths.size());
   PatchPlan plan;
   std::vector<double> full_map;  // the map before it is cut at the source's end
-  std::vector<double> frames(static_cast<std::size_t>(n_lengths) * L);
   for (int start = 0; plan.patches.empty() || start < last;) {
-    for (int c = 0; c < n_lengths; ++c)
-      for (int i = 0; i < L; ++i) frames[c * L + i] = start + static_cast<double>(i) * search.lengths[c] / L;
-    const std::vector<BestMatch> best = BestMatches(Candidates(whitened_source, frames, L), bank);
     const double target_end = search.target_length * static_cast<double>(plan.patches.size() + 1);
-    int chosen = 0;
-    double chosen_score = -std::numeric_limits<double>::infinity();
-    for (int c = 0; c < n_lengths; ++c) {
-      double score = best[c].similarity;
-      if (search.target_length > 0) {
-        const double drift = (start + search.lengths[c] - target_end) / L;
-        score -= search.tempo_weight * drift * drift;
-      }
-      if (score > chosen_score) chosen_score = score, chosen = c;
-    }
-    plan.patches.push_back({start, search.lengths[chosen], best[chosen].patch, best[chosen].similarity});
-    full_map.insert(full_map.end(), frames.begin() + chosen * L, frames.begin() + (chosen + 1) * L);
-    start += search.lengths[chosen];
+    const PatchChoice choice = ChooseElasticPatch(whitened_source, start, bank, search, target_end);
+    plan.patches.push_back(choice);
+    for (int i = 0; i < L; ++i) full_map.push_back(start + static_cast<double>(i) * choice.source_length / L);
+    start += choice.source_length;
   }
 
   // Seams, all at once: windows of the time map from one patch centre to the next.
   const int seams = static_cast<int>(plan.patches.size()) - 1;
   if (seams > 0) {
-    std::vector<double> seam_frames(full_map.begin() + L / 2, full_map.begin() + L / 2 + static_cast<long>(seams) * L);
-    const std::vector<BestMatch> best = BestMatches(Candidates(whitened_source, seam_frames, L), bank);
-    for (int i = 0; i < seams; ++i)
-      plan.seams.push_back({static_cast<int>(seam_frames[i * L]), 0, best[i].patch, best[i].similarity});
+    const std::vector<double> seam_frames(full_map.begin() + L / 2, full_map.begin() + L / 2 + static_cast<long>(seams) * L);
+    plan.seams = MatchWindows(whitened_source, seam_frames, bank);
   }
   for (double f : full_map) {
     if (f > last + 1e-9) break;

@@ -19,7 +19,11 @@ LatentStatistics FitLatentStatistics(const std::vector<const RowMatrixXf*>& sequ
     covariance.noalias() += centred.transpose() * centred;
   }
   covariance /= static_cast<double>(frames);
+  return LatentStatisticsFromMoments(mean, covariance, eigenvalue_floor);
+}
 
+LatentStatistics LatentStatisticsFromMoments(const Eigen::RowVectorXd& mean, const Eigen::MatrixXd& covariance,
+                                             float eigenvalue_floor) {
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(covariance);
   const Eigen::VectorXd values =
       eigen.eigenvalues().cwiseMax(eigenvalue_floor * std::max(eigen.eigenvalues().maxCoeff(), 1e-12));

@@ -56,7 +56,7 @@ int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) /
 
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
-         sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() +
+         sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
                           whitened.size() + height.size() + speed.size() + patches.size()) +
          sizeof(int) * patch_start.size();
 }
@@ -87,6 +87,7 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
   bank.clip_frames = clip.num_frames;
   bank.cadence = Cadence(layout, clip);
   bank.statistics = FitLatentStatistics({&z, &zm});
+  bank.clip_statistics = FitLatentStatistics({&z});
   bank.whitened.resize(2 * z.rows(), z.cols());
   bank.whitened << Whiten(bank.statistics, z), Whiten(bank.statistics, zm);
   for (const Features* f : {&*features, &*mirrored})
@@ -104,6 +105,9 @@ TensorFile StyleBankToTensorFile(const StyleBank& bank) {
   file.tensors["statistics.mean"] = F32({latent}, Values(bank.statistics.mean));
   file.tensors["statistics.whiten"] = F32({latent, latent}, Values(bank.statistics.whiten));
   file.tensors["statistics.colour"] = F32({latent, latent}, Values(bank.statistics.colour));
+  file.tensors["clip_statistics.mean"] = F32({latent}, Values(bank.clip_statistics.mean));
+  file.tensors["clip_statistics.whiten"] = F32({latent, latent}, Values(bank.clip_statistics.whiten));
+  file.tensors["clip_statistics.colour"] = F32({latent, latent}, Values(bank.clip_statistics.colour));
   file.tensors["whitened"] = F32({bank.whitened.rows(), latent}, Values(bank.whitened));
   file.tensors["height"] = F32({static_cast<std::int64_t>(bank.height.size())},
                                std::vector<double>(bank.height.begin(), bank.height.end()));
@@ -153,7 +157,10 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
   const Tensor* whitened = tensor("whitened");
   const Tensor* height = tensor("height");
   const Tensor* speed = tensor("speed");
-  if (!mean || !whiten || !colour || !whitened || !height || !speed) return error("missing one of the style bank's tensors");
+  const Tensor* clip_mean = tensor("clip_statistics.mean");
+  const Tensor* clip_whiten = tensor("clip_statistics.whiten");
+  const Tensor* clip_colour = tensor("clip_statistics.colour");
+  if (!mean || !whiten || !colour || !whitened || !height || !speed || !clip_mean || !clip_whiten || !clip_colour) return error("missing one of the style bank's tensors");
   if (mean->shape.size() != 1) return error("statistics.mean must have one dimension");
   const std::int64_t latent = mean->shape[0];
   const std::int64_t frames = 2 * static_cast<std::int64_t>(bank.clip_frames);
@@ -163,7 +170,10 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
   };
   for (auto s : {expect(whiten, "statistics.whiten", {latent, latent}), expect(colour, "statistics.colour", {latent, latent}),
                  expect(whitened, "whitened", {frames, latent}), expect(height, "height", {frames}),
-                 expect(speed, "speed", {frames})})
+                 expect(speed, "speed", {frames}),
+                 expect(clip_mean, "clip_statistics.mean", {latent}),
+                 expect(clip_whiten, "clip_statistics.whiten", {latent, latent}),
+                 expect(clip_colour, "clip_statistics.colour", {latent, latent})})
     if (!s.ok()) return s;
   if (bank.patch_frames < 1 || bank.clip_frames < bank.patch_frames || bank.frame_rate <= 0)
     return error("patch_frames, clip_frames or frame_rate out of range");
@@ -176,6 +186,9 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
   bank.statistics.mean = matrix(*mean, 1, latent);
   bank.statistics.whiten = matrix(*whiten, latent, latent);
   bank.statistics.colour = matrix(*colour, latent, latent);
+  bank.clip_statistics.mean = matrix(*clip_mean, 1, latent);
+  bank.clip_statistics.whiten = matrix(*clip_whiten, latent, latent);
+  bank.clip_statistics.colour = matrix(*clip_colour, latent, latent);
   bank.whitened = matrix(*whitened, frames, latent);
   bank.height.assign(height->values.begin(), height->values.end());
   bank.speed.assign(speed->values.begin(), speed->values.end());

@@ -55,6 +55,19 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x);
 // callers that need only that (the converter's symmetric mean).
 Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride);
 
+// Rows [first, first + count) of Encode(w, x), computed from their own windows only (rows
+// outside x count as zero, as in Encode): what a stream needs as frames arrive.
+RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count);
+
+// The decoder's flipped, transposed kernel (kernel * hidden x pose_dim), prepared once for
+// DecodeWindow.
+RowMatrixXf DecoderKernel(const AutoencoderWeights& w);
+
+// Rows [first, first + count) of Decode(w, z), from their own windows only (rows outside z
+// count as zero, as in Decode), with `kernel` from DecoderKernel(w).
+RowMatrixXf DecodeWindow(const AutoencoderWeights& w, const RowMatrixXf& kernel, const RowMatrixXf& z, int first,
+                         int count);
+
 // Decodes latents (frames x latent) to normalised features (frames x pose_dim).
 RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z);
 

@@ -58,6 +58,18 @@ struct PatchPlan {
 // (OpenMP) when the bank is large.
 PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search);
 
+// One greedy step: the best candidate length and bank patch for a patch whose window starts
+// at row `start` of `whitened`, all candidates against the whole bank in one product. The
+// tempo prior's drift is measured against `target_end` (rows; used when search.target_length
+// > 0).
+PatchChoice ChooseElasticPatch(const RowMatrixXf& whitened, int start, const StyleBank& bank,
+                               const ElasticSearch& search, double target_end);
+
+// The most similar bank patch for each window of L rows of `whitened` sampled at `frames`
+// (L fractional rows per window), all windows in one product.
+std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::vector<double>& frames,
+                                      const StyleBank& bank);
+
 // The whitened source sampled (linear interpolation, clamped to its last frame) at the given
 // fractional source frames.
 RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames, int count);

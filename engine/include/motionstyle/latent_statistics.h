@@ -32,6 +32,11 @@ inline constexpr float kEigenvalueFloor = 1e-3f;
 LatentStatistics FitLatentStatistics(const std::vector<const RowMatrixXf*>& sequences,
                                      float eigenvalue_floor = kEigenvalueFloor);
 
+// The same from a mean (1 x latent) and covariance (latent x latent) already at hand: a
+// stream's running estimate.
+LatentStatistics LatentStatisticsFromMoments(const Eigen::RowVectorXd& mean, const Eigen::MatrixXd& covariance,
+                                             float eigenvalue_floor = kEigenvalueFloor);
+
 // (z - mean) * whiten, row by row.
 RowMatrixXf Whiten(const LatentStatistics& statistics, const RowMatrixXf& z);
 

@@ -33,6 +33,9 @@ struct StyleBank {
   // search pulls the source's timing toward it.
   double cadence = 0;
   LatentStatistics statistics;  // of the clip and its mirror together
+  // Of the clip alone: what the offline converter whitens this clip with as a *source*, so a
+  // stream whose source was registered beforehand whitens exactly as offline.
+  LatentStatistics clip_statistics;
   // Whitened latents, frames x latent: the clip's frames, then the mirror's.
   RowMatrixXf whitened;
   // Root height per frame of `whitened` (the converter takes the output's height from the

@@ -1,0 +1,110 @@
+// The style converter for a live stream: frames go in one (or a few) at a time and stylised
+// frames come out as soon as the algorithm allows, each with the source time it shows.
+// Strength, blend weights and transitions can change mid-stream. No gRPC here: the server
+// is a thin layer over this class.
+//
+// How it differs from the offline Stylize (stylizer.h), and why:
+// - Source statistics. The offline converter whitens with the whole clip's statistics, which
+//   a stream does not have yet. A stream starts from a prior (the statistics of a clip the
+//   caller registered beforehand, or else the first style's) and moves to its own running
+//   estimate: mean and covariance are the prior counted as `prior_frames` frames plus every
+//   frame seen so far, re-decomposed once per patch. With the source's own clip as the prior
+//   and the same frames, the result is close to the offline one (see tests/stream_stylizer_test.cc).
+// - The content term uses a trailing (causal) moving average instead of a centred one, and
+//   the symmetric mean is the running mean of the stream and of its mirror.
+// - The foot clean-up needs whole contacts and is not applied to streams.
+// - Elastic timing changes the output's duration; in an endless stream that drift would grow
+//   without bound, so the accumulated warp (output time - source time) is capped at
+//   `max_warp_seconds`: candidates that would pass it are not considered.
+// - A low-latency mode trades quality for a lookahead <= 15 frames: 8-frame patches with
+//   lengths {6, 8, 10}, no seam search (each patch cross-fades from the continuation of the
+//   previous match in the style clip instead, which needs no future frames), and the encoder
+//   and decoder see at most 2 future frames (the rest are the last known frame repeated).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "motionstyle/clip.h"
+#include "motionstyle/curve.h"
+#include "motionstyle/model.h"
+#include "motionstyle/style_bank.h"
+#include "motionstyle/stylizer.h"
+
+namespace motionstyle {
+
+struct StreamOptions {
+  bool elastic = true;
+  bool low_latency = false;
+  double stretch_range = 0.25;             // ignored in low-latency mode (lengths {6, 8, 10})
+  double stretch_step_seconds = 2.0 / 30;
+  double tempo_weight = 2.0;
+  bool keep_content = true;
+  double content_window_seconds = 1.0;
+  double smoothing_frames = 1.0;           // Gaussian sigma; its reach counts in the lookahead
+  double max_warp_seconds = 2.0;           // cap on |output time - source time|
+  // Source statistics prior: a bank whose statistics stand for the source until the
+  // stream's own estimate takes over (nullptr: the first style's), and its weight in frames.
+  const StyleBank* source_prior = nullptr;
+  double prior_frames = 90;
+  double strength = 1;                     // initial strength, [0, 1]
+};
+
+// One output frame: the pose on the model's skeleton (local rotations and translations,
+// num_joints each) and the source time it shows (seconds from the stream's first frame).
+struct StreamFrame {
+  std::vector<Quat> rotations;
+  std::vector<Vec3> translations;
+  double source_time = 0;
+};
+
+class StreamStylizer {
+ public:
+  // The styles and their initial weights (non-negative, not all zero). The banks must
+  // outlive the stylizer. INVALID_ARGUMENT for what CheckStylizeRequest refuses.
+  static absl::StatusOr<std::unique_ptr<StreamStylizer>> Create(const Model& model,
+                                                                std::vector<const StyleBank*> styles,
+                                                                std::vector<double> weights,
+                                                                const StreamOptions& options);
+  ~StreamStylizer();
+
+  // Appends source frames (a clip on the model's skeleton at the model's frame rate; its
+  // frames follow the previous call's) and appends to *out every output frame that is now
+  // final. INVALID_ARGUMENT for a wrong skeleton, frame rate or a non-finite value; the
+  // stream is unchanged then.
+  absl::Status Push(const Clip& frames, std::vector<StreamFrame>* out);
+
+  // The source ended: every remaining output frame.
+  void Finish(std::vector<StreamFrame>* out);
+
+  // Mid-stream control, taking effect from the next source frame pushed, ramping linearly
+  // over `over_seconds` of source time (0: at once).
+  absl::Status SetStrength(double strength, double over_seconds);
+  // New blend weights, one per style of Create plus any added with AddStyle.
+  absl::Status SetWeights(const std::vector<double>& weights, double over_seconds);
+  // Adds a style with weight 0 (then SetWeights moves to it); returns its index.
+  int AddStyle(const StyleBank* bank);
+
+  // Source frames an output frame may wait for beyond the one it shows, for these options:
+  // the encoder's reach, the longest elastic window, the seam patch that needs the next
+  // patch's choice, the decoder's and smoothing's reach.
+  int Lookahead() const;
+  static int Lookahead(const Model& model, const StreamOptions& options);
+
+  // Bytes this stream holds (history windows, patch state, scratch); bounded whatever the
+  // stream's length.
+  std::size_t MemoryBytes() const;
+
+  long frames_in() const;
+  long frames_out() const;
+
+  struct State;  // defined in stream_stylizer.cc only
+
+ private:
+  explicit StreamStylizer(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace motionstyle

@@ -1,0 +1,889 @@
+#include "motionstyle/stream_stylizer.h"
+
+#include <algorithm>
+#include <cmath>
+#include <deque>
+#include <map>
+#include <mutex>
+
+#include "absl/strings/str_cat.h"
+#include "motionstyle/elastic_patch_matcher.h"
+#include "motionstyle/features.h"
+#include "motionstyle/gait.h"
+#include "motionstyle/latent_statistics.h"
+#include "motionstyle/mirror.h"
+#include "motionstyle/motion_codec.h"
+
+namespace motionstyle {
+namespace {
+
+// Reaches in low-latency mode: the encoder and decoder see this many future frames.
+constexpr int kLowLatencyReach = 2;
+constexpr int kLowLatencyPatch = 8;
+// How much recent source motion the stream keeps for its cadence estimate (and how much it
+// needs before the tempo prior starts).
+constexpr double kCadenceWindowSeconds = 4.0;
+constexpr double kCadenceMinimumSeconds = 2.0;
+// The mirrored stream's mean is refreshed from blocks of this many frames (every 4th encoded).
+constexpr int kMirrorBlock = 32;
+constexpr int kMirrorStride = 4;
+constexpr long kSymmetricDelay = 64;
+constexpr double kSymmetricPriorFrames = 30;
+
+// Frames indexed from a moving base: older frames are dropped once nothing needs them, so
+// an endless stream holds a bounded window.
+template <typename T>
+class Window {
+ public:
+  Window() = default;
+  explicit Window(long base) : base_(base) {}
+  void push_back(T v) { items_.push_back(std::move(v)); }
+  long end() const { return base_ + static_cast<long>(items_.size()); }
+  long begin() const { return base_; }
+  const T& operator[](long i) const { return items_[static_cast<std::size_t>(i - base_)]; }
+  T& operator[](long i) { return items_[static_cast<std::size_t>(i - base_)]; }
+  // Drops every item before `i`.
+  void DropBefore(long i) {
+    while (base_ < i && !items_.empty()) items_.pop_front(), ++base_;
+  }
+  std::size_t size() const { return items_.size(); }
+
+ private:
+  std::deque<T> items_;
+  long base_ = 0;
+};
+
+double Lerp(double a, double b, double t) { return a + (b - a) * t; }
+
+// Rows past a patch's start that its longest candidate window samples.
+int WindowReach(int longest, int L) { return static_cast<int>(std::ceil((L - 1.0) * longest / L - 1e-9)); }
+
+// The smoothing filter's reach in a stream: one standard deviation (offline takes three),
+// since every frame of reach is a frame of lookahead; none in low-latency mode.
+int SmoothingReach(const StreamOptions& o) {
+  return o.low_latency || o.smoothing_frames <= 0 ? 0 : static_cast<int>(std::ceil(o.smoothing_frames));
+}
+
+std::vector<int> TrackLengths(const StreamOptions& o, int L, double fps) {
+  if (!o.elastic) return {L};
+  if (o.low_latency) return CandidateLengths(L, 0.25, 2);
+  return CandidateLengths(L, o.stretch_range, std::max(1, static_cast<int>(std::lround(o.stretch_step_seconds * fps))));
+}
+
+
+// A value ramping linearly in source time from `from` (at `start`) to `to` (at `end`).
+struct Ramp {
+  double from = 1, to = 1, start = 0, end = 0;
+  double At(double t) const {
+    if (t >= end) return to;
+    if (t <= start) return from;
+    return Lerp(from, to, (t - start) / (end - start));
+  }
+};
+
+// One style's patch plan and output on its own time base (output frames of this style).
+struct Track {
+  const StyleBank* bank = nullptr;
+  std::vector<int> lengths;
+  // Decided patches (absolute index k from patches.begin()) and their seams (seam k joins
+  // patch k and k + 1).
+  Window<PatchChoice> patches;
+  Window<PatchChoice> seams;
+  long origin = 0;           // source frame where the track's first patch starts
+  long next_start = 0;       // source frame where the next patch starts
+  double target_end = 0;     // tempo prior's accumulated target (source frames)
+  bool complete = false;     // the source ended and every patch is decided
+  // Final output frames of this track: coloured latent (slow part replaced by the style's
+  // mean when the content term is on), root height, source frame shown.
+  Window<Eigen::RowVectorXf> latent;
+  Window<double> height;
+  Window<double> source_frame;
+  long final_end = 0;        // output frames [0, final_end) are final
+  // Trailing sum over the last `content_window` coloured rows (for the slow part).
+  Window<Eigen::RowVectorXf> coloured;
+  Eigen::RowVectorXf coloured_sum;
+  long inverse_cursor = 0;   // output frame the inverse time map has reached
+};
+
+// Decoder kernels, prepared once per model (1 MB each) and shared by every stream.
+std::shared_ptr<const RowMatrixXf> SharedDecoderKernel(const Model& model) {
+  static std::mutex mutex;
+  static std::map<std::string, std::weak_ptr<const RowMatrixXf>> cache;
+  std::lock_guard<std::mutex> lock(mutex);
+  const std::string key = model.id + "@" + std::to_string(reinterpret_cast<std::uintptr_t>(&model));
+  if (auto existing = cache[key].lock()) return existing;
+  auto kernel = std::make_shared<const RowMatrixXf>(DecoderKernel(model.weights));
+  cache[key] = kernel;
+  return kernel;
+}
+
+}  // namespace
+
+struct StreamStylizer::State {
+  const Model* model = nullptr;
+  const FeatureLayout* layout = nullptr;
+  StreamOptions options;
+  std::shared_ptr<const RowMatrixXf> decoder_kernel;
+  Mirror mirror;
+  int encoder_reach = 7, decoder_reach = 7, smoothing_reach = 3;
+  int content_window = 30;
+  double max_warp_frames = 60;
+  double fps = 30;
+
+  // Source side, by source frame.
+  Clip recent;                       // the last frames as a clip (cadence, features' continuity)
+  Window<Eigen::RowVectorXf> pose;   // features
+  Window<Eigen::RowVectorXf> mirrored_pose;
+  Window<double> x, z, heading, height;
+  Window<Eigen::RowVectorXf> latent;
+  Eigen::RowVectorXf previous_pose;  // exp-maps of the last frame, for continuity
+  Eigen::RowVectorXf previous_mirrored_pose;
+  double previous_heading = 0;
+  bool finished = false;
+
+  // Source statistics: prior moments plus running sums.
+  Eigen::RowVectorXd prior_mean;
+  Eigen::MatrixXd prior_second;      // E[z z^T] of the prior
+  Eigen::RowVectorXd sum;
+  Eigen::MatrixXd sum_outer;
+  long counted = 0;
+  LatentStatistics statistics;
+  long statistics_at = -1;           // `counted` when statistics were last decomposed
+  // Prefix sums of the mirrored stream's latents at every kMirrorStride-th frame (entry i is
+  // the sum over frames 0, stride, ..., i * stride), for the symmetric mean.
+  Window<Eigen::RowVectorXd> mirror_prefix;
+  // Prior of the symmetric mean: a registered source's own (clip and mirror), counted as
+  // prior_frames frames, else the first style's, counted as kSymmetricPriorFrames.
+  Eigen::RowVectorXf symmetric_prior;
+  double symmetric_prior_frames = 0;
+  long mirror_next = 0;
+  Window<Eigen::RowVectorXf> latent_trailing_sum;  // prefix sums for the trailing average
+
+  std::vector<Track> tracks;
+  std::vector<Ramp> weights;
+  Ramp strength;
+
+  // Mixer, by source frame: the output frame that shows it, and each track's own.
+  Window<double> output_at;
+  std::vector<Window<double>> track_at;
+  long mixed_end = 0;                // mixed output frames [0, mixed_end) exist
+  Window<Eigen::RowVectorXf> mixed;  // mixed latent rows
+  Window<double> mixed_source, mixed_height, mixed_strength;
+  Window<Eigen::RowVectorXf> decoded;  // decoded (normalised back) pose rows
+  long emitted = 0;
+  long frames_in = 0;
+
+  int ell_max() const {
+    int m = 0;
+    for (const Track& t : tracks) m = std::max(m, t.lengths.back());
+    return m;
+  }
+};
+
+namespace {
+
+using State = StreamStylizer::State;
+
+// Appends source frames: features (exp-maps continuous with the previous frame), the root
+// path and height.
+absl::Status AppendFrames(State& s, const Clip& frames) {
+  const FeatureLayout& layout = *s.layout;
+  if (std::string m = DescribeSkeletonMismatch(layout, frames.skeleton); !m.empty())
+    return absl::InvalidArgumentError(absl::StrCat("skeleton differs from the model's: ", m));
+  if (std::abs(frames.frame_rate - s.fps) > 1e-6 * s.fps)
+    return absl::InvalidArgumentError(absl::StrCat("frame rate: expected ", s.fps, " frames/s, got ", frames.frame_rate));
+  for (const Quat& q : frames.rotations)
+    if (!q.coeffs().allFinite()) return absl::InvalidArgumentError("a rotation is not finite");
+  for (const Vec3& v : frames.translations)
+    if (!v.allFinite()) return absl::InvalidArgumentError("a translation is not finite");
+
+  const Clip mirrored = MirrorClip(s.mirror, layout, frames);
+  auto features = ToFeatures(layout, frames);
+  auto mirrored_features = ToFeatures(layout, mirrored);
+  if (!features.ok()) return features.status();
+  if (!mirrored_features.ok()) return mirrored_features.status();
+  const Clip folded = FoldTrajectoryAncestors(layout, frames);
+  const Vec3 offset = TrajectoryAncestorsOffset(layout);
+  const int t = layout.trajectory_joint, pose_dim = layout.pose_dim();
+  // Re-pick each exp-map's branch next to the previous frame's (ToFeatures started this
+  // chunk on the principal branch).
+  auto continuous = [&](Eigen::RowVectorXf row, Eigen::RowVectorXf* previous) {
+    if (previous->size() == pose_dim)
+      for (int i = 0; i < pose_dim; i += 3) {
+        const Vec3 v = row.segment<3>(i).transpose().cast<double>();
+        const Vec3 c = ContinuousExpMap(QuatFromExpMap(v), previous->segment<3>(i).transpose().cast<double>());
+        row.segment<3>(i) = c.cast<float>().transpose();
+      }
+    *previous = row;
+    return row;
+  };
+  for (int f = 0; f < frames.num_frames; ++f) {
+    // Stored normalised: the encoder's zero padding is zero in normalised units.
+    s.pose.push_back(s.model->normalisation.Apply(continuous(features->pose.row(f), &s.previous_pose)).row(0));
+    s.mirrored_pose.push_back(
+        s.model->normalisation.Apply(continuous(mirrored_features->pose.row(f), &s.previous_mirrored_pose)).row(0));
+    const Vec3 p = offset + folded.translation(f, t);
+    double h = HeadingOf(layout, folded.rotation(f, t));
+    if (s.frames_in + f > 0) h = s.previous_heading + std::remainder(h - s.previous_heading, 2 * M_PI);
+    s.previous_heading = h;
+    s.x.push_back(p.x());
+    s.z.push_back(p.z());
+    s.height.push_back(p.dot(kUp));
+    s.heading.push_back(h);
+  }
+  // Keep the last few seconds as a clip for the cadence estimate.
+  Clip& recent = s.recent;
+  const int keep = static_cast<int>(kCadenceWindowSeconds * s.fps);
+  const int total = std::min(keep, recent.num_frames + frames.num_frames);
+  Clip joined = RestClip(frames.skeleton, total, s.fps);
+  const int from_old = total - frames.num_frames;
+  for (int f = 0; f < total; ++f)
+    for (int j = 0; j < joined.num_joints(); ++j) {
+      const bool old = f < from_old;
+      const int src = old ? recent.num_frames - from_old + f : f - from_old;
+      const Clip& c = old ? recent : frames;
+      joined.rotation(f, j) = c.rotation(src, j);
+      joined.translation(f, j) = c.translation(src, j);
+    }
+  recent = std::move(joined);
+  s.frames_in += frames.num_frames;
+  return absl::OkStatus();
+}
+
+// Rows [from, to) of a window of row vectors as a matrix (rows outside it are zero).
+RowMatrixXf Rows(const Window<Eigen::RowVectorXf>& w, long from, long to, int width) {
+  RowMatrixXf out = RowMatrixXf::Zero(std::max(0L, to - from), width);
+  for (long i = std::max(from, w.begin()); i < std::min(to, w.end()); ++i) out.row(i - from) = w[i];
+  return out;
+}
+
+void AdvanceTrack(State& s, Track& track);
+
+// Rows [from, to) of a window of rows that exist (from >= its first row), and past its last
+// row up to `to`, the last row repeated when `repeat_last` (a low-latency stream's guess at
+// frames it does not have yet).
+RowMatrixXf Context(const Window<Eigen::RowVectorXf>& w, long from, long to, bool repeat_last) {
+  const long real_end = std::min(to, w.end());
+  const long end = repeat_last ? to : real_end;
+  RowMatrixXf out(std::max(0L, end - from), w[w.end() - 1].size());
+  for (long i = from; i < end; ++i) out.row(i - from) = w[std::min(i, w.end() - 1)];
+  return out;
+}
+
+// Encodes every source frame whose encoder window is complete (or every frame once the
+// source ended), and updates the running statistics and trailing sums.
+void EncodeAvailable(State& s) {
+  const long ready = s.finished ? s.pose.end() : s.pose.end() - s.encoder_reach;
+  const long first = s.latent.end();
+  if (ready <= first) return;
+  const int pad = s.model->weights.kernel / 2;
+  // Frames before the stream's start and after its end are zero (normalised), as offline;
+  // frames not arrived yet are the newest repeated (low latency only).
+  const long from = std::max(0L, first - pad);
+  const RowMatrixXf context = Context(s.pose, from, ready + pad, !s.finished && s.encoder_reach < pad);
+  const RowMatrixXf z = EncodeWindow(s.model->weights, context, static_cast<int>(first - from), static_cast<int>(ready - first));
+  // One latent at a time, each track deciding what it can after each: every decision sees
+  // exactly the frames it needs, however the source was split into messages.
+  for (int r = 0; r < z.rows(); ++r) {
+    const Eigen::RowVectorXd zd = z.row(r).cast<double>();
+    s.sum += zd;
+    s.sum_outer.noalias() += zd.transpose() * zd;
+    ++s.counted;
+    const Eigen::RowVectorXf previous =
+        s.latent_trailing_sum.size() ? s.latent_trailing_sum[s.latent_trailing_sum.end() - 1]
+                                     : Eigen::RowVectorXf::Zero(z.cols());
+    s.latent.push_back(z.row(r));
+    s.latent_trailing_sum.push_back(previous + z.row(r));
+    for (Track& t : s.tracks) AdvanceTrack(s, t);
+  }
+  // The mirrored stream's mean, from blocks whose frames all have their encoder context.
+  while (s.mirror_next + kMirrorBlock + pad <= s.mirrored_pose.end() ||
+         (s.finished && s.mirror_next < s.mirrored_pose.end())) {
+    const long block_end = std::min(s.mirror_next + kMirrorBlock, s.mirrored_pose.end());
+    const long block_from = std::max(0L, s.mirror_next - pad);
+    const RowMatrixXf m = Context(s.mirrored_pose, block_from, block_end + pad, false);
+    for (long f = s.mirror_next; f < block_end; f += kMirrorStride) {
+      const Eigen::RowVectorXd previous =
+          s.mirror_prefix.size() ? s.mirror_prefix[s.mirror_prefix.end() - 1] : Eigen::RowVectorXd::Zero(s.sum.size());
+      s.mirror_prefix.push_back(
+          previous + EncodeWindow(s.model->weights, m, static_cast<int>(f - block_from), 1).row(0).cast<double>());
+    }
+    s.mirror_next = block_end;
+  }
+}
+
+// Whitening statistics: the prior counted as prior_frames frames, plus every frame so far.
+const LatentStatistics& CurrentStatistics(State& s) {
+  if (s.statistics_at == s.counted) return s.statistics;
+  const double n0 = s.options.prior_frames, n = static_cast<double>(s.counted);
+  const Eigen::RowVectorXd mean = (n0 * s.prior_mean + s.sum) / (n0 + n);
+  const Eigen::MatrixXd second = (n0 * s.prior_second + s.sum_outer) / (n0 + n);
+  s.statistics = LatentStatisticsFromMoments(mean, second - mean.transpose() * mean);
+  s.statistics_at = s.counted;
+  return s.statistics;
+}
+
+// Cadence of the source frames up to `last` (the last kCadenceWindowSeconds of them): fixed by
+// the decision it serves, not by how much has arrived.
+double RecentCadence(const State& s, long last) {
+  const long recent_first = s.frames_in - s.recent.num_frames;
+  const int end = static_cast<int>(std::min<long>(s.recent.num_frames, last + 1 - recent_first));
+  const int begin = std::max(0, end - static_cast<int>(kCadenceWindowSeconds * s.fps));
+  if (end - begin < kCadenceMinimumSeconds * s.fps) return 0;
+  Clip window = RestClip(s.recent.skeleton, end - begin, s.fps);
+  for (int f = begin; f < end; ++f)
+    for (int j = 0; j < window.num_joints(); ++j) {
+      window.rotation(f - begin, j) = s.recent.rotation(f, j);
+      window.translation(f - begin, j) = s.recent.translation(f, j);
+    }
+  return Cadence(*s.layout, window);
+}
+
+// Decides every patch of a track that the available latents allow, with their seams, and
+// makes the track's output frames final as far as they can be.
+void AdvanceTrack(State& s, Track& track) {
+  const StyleBank& bank = *track.bank;
+  const int L = bank.patch_frames;
+  const long latents = s.latent.end();
+  const int latent_width = static_cast<int>(bank.whitened.cols());
+  while (!track.complete) {
+    const long start = track.next_start;
+    // The last frame a candidate window reads: its L-th sample, (L - 1) / L of the longest
+    // length in, rounded up for the interpolation.
+    const int longest = WindowReach(track.lengths.back(), L);
+    // The source has ended and every latent is in: the remaining patches need no more.
+    const bool all_in = s.finished && latents >= s.pose.end();
+    if (all_in ? start >= latents - 1 && track.patches.end() > 0 : start + longest >= latents) {
+      if (all_in) track.complete = true;
+      break;
+    }
+    // The window this patch reads, whitened with the statistics so far.
+    const LatentStatistics& stats = CurrentStatistics(s);
+    const long window_end = std::min(latents, start + longest + 1);
+    const RowMatrixXf whitened = Whiten(stats, Rows(s.latent, start, window_end, latent_width));
+    // Candidates that keep the accumulated warp within bounds.
+    const long k = track.patches.end();
+    ElasticSearch search;
+    for (int length : track.lengths)
+      if (std::abs(static_cast<double>((k + 1) * L - (start - track.origin + length))) <= s.max_warp_frames)
+        search.lengths.push_back(length);
+    if (search.lengths.empty()) {
+      // Past the bound already: the length that brings the warp back the most.
+      int best = track.lengths.front();
+      for (int length : track.lengths)
+        if (std::abs(static_cast<double>((k + 1) * L - (start - track.origin + length))) <
+            std::abs(static_cast<double>((k + 1) * L - (start - track.origin + best))))
+          best = length;
+      search.lengths = {best};
+    }
+    double target_length = 0;
+    // The source's cadence: a registered source's own, else read from the last seconds.
+    const bool known = s.options.source_prior != nullptr && s.options.source_prior->cadence > 0;
+    if (s.options.elastic && s.options.tempo_weight > 0 && bank.cadence > 0) {
+      const double source_cadence = known ? s.options.source_prior->cadence : RecentCadence(s, start + longest + s.encoder_reach);
+      if (source_cadence > 0)
+        target_length = std::clamp(L * bank.cadence / source_cadence, static_cast<double>(track.lengths.front()),
+                                   static_cast<double>(track.lengths.back()));
+    }
+    // Without a prior (too little source yet, or no gait) the target follows the choices, so
+    // a prior that starts later pulls from where the stream is, not from its start.
+    track.target_end += target_length;
+    search.target_length = target_length;
+    search.tempo_weight = s.options.tempo_weight;
+    PatchChoice choice = ChooseElasticPatch(whitened, 0, bank, search, track.target_end - start);
+    choice.source_start = static_cast<int>(start);
+    track.patches.push_back(choice);
+    track.next_start = start + choice.source_length;
+    if (target_length == 0) track.target_end = static_cast<double>(track.next_start);
+    // The seam between the previous patch and this one (not in low-latency mode).
+    if (k >= 1 && !s.options.low_latency) {
+      std::vector<double> frames(L);
+      for (int j = 0; j < L; ++j) {
+        const int o = L / 2 + j;  // output offset from the start of patch k - 1
+        const PatchChoice& p = o < L ? track.patches[k - 1] : track.patches[k];
+        frames[j] = p.source_start + static_cast<double>(o < L ? o : o - L) * p.source_length / L;
+      }
+      const long from = static_cast<long>(std::floor(frames.front()));
+      const long to = std::min(latents, static_cast<long>(std::ceil(frames.back())) + 2);
+      const RowMatrixXf seam_window = Whiten(stats, Rows(s.latent, from, to, latent_width));
+      for (double& f : frames) f -= from;
+      track.seams.push_back(MatchWindows(seam_window, frames, bank).front());
+    }
+  }
+}
+
+// Makes final every output frame of a track whose patches (and seam) are decided.
+void FinalizeTrackFrames(State& s, Track& track) {
+  const StyleBank& bank = *track.bank;
+  const int L = bank.patch_frames;
+  const long patches = track.patches.end();
+  if (patches == 0) return;
+  // Frames of patch k's second half need seam k, which exists once patch k + 1 does.
+  long final_end;
+  if (s.options.low_latency || (track.complete)) final_end = patches * L;
+  else final_end = (patches - 1) * L + L / 2;
+  const double last_source = static_cast<double>(s.latent.end() - 1);
+  for (long t = track.final_end; t < final_end; ++t) {
+    const long k = t / L;
+    const int i = static_cast<int>(t % L);
+    const PatchChoice& p = track.patches[k];
+    const double source = p.source_start + static_cast<double>(i) * p.source_length / L;
+    if (track.complete && source > last_source + 1e-9) {
+      final_end = t;
+      break;
+    }
+    const int main_frame = bank.patch_start[p.bank_patch] + i;
+    Eigen::RowVectorXf row = bank.whitened.row(main_frame);
+    double h = bank.height[main_frame];
+    if (s.options.low_latency) {
+      // Cross-fade from where the previous match would have continued in the style clip.
+      if (k >= 1 && i < L / 2) {
+        const int previous_start = bank.patch_start[track.patches[k - 1].bank_patch];
+        const int continued = previous_start + L + i;
+        const int segment_end = previous_start < bank.clip_frames ? bank.clip_frames : 2 * bank.clip_frames;
+        if (continued < segment_end) {
+          const float w = static_cast<float>((i + 0.5) / (L / 2.0));
+          row = w * row + (1 - w) * bank.whitened.row(continued);
+          h = w * h + (1 - w) * bank.height[continued];
+        }
+      }
+    } else {
+      const long seam = i < L / 2 ? k - 1 : k;
+      if (seam >= 0 && seam < track.seams.end()) {
+        const int offset = i < L / 2 ? i + L / 2 : i - L / 2;
+        const int seam_frame = bank.patch_start[track.seams[seam].bank_patch] + offset;
+        const float w = static_cast<float>(1 - std::abs((i + 0.5) - L / 2.0) / (L / 2.0));
+        row = w * row + (1 - w) * bank.whitened.row(seam_frame);
+        h = w * h + (1 - w) * bank.height[seam_frame];
+      }
+    }
+    Eigen::RowVectorXf coloured = row * bank.statistics.colour + bank.statistics.mean;
+    if (s.options.keep_content) {
+      // Replace the style's slow part (trailing average) by its mean.
+      track.coloured.push_back(coloured);
+      track.coloured_sum += coloured;
+      if (static_cast<long>(track.coloured.size()) > s.content_window) {
+        track.coloured_sum -= track.coloured[track.coloured.begin()];
+        track.coloured.DropBefore(track.coloured.begin() + 1);
+      }
+      coloured += bank.statistics.mean - track.coloured_sum / static_cast<float>(track.coloured.size());
+    }
+    track.latent.push_back(coloured);
+    track.height.push_back(h);
+    track.source_frame.push_back(source);
+  }
+  track.final_end = std::max(track.final_end, final_end);
+}
+
+// Source time (frames) every track has final output for.
+double ResolvedSource(const State& s) {
+  double resolved = INFINITY;
+  for (const Track& t : s.tracks) {
+    const double r = t.source_frame.size() ? t.source_frame[t.source_frame.end() - 1] : -1;
+    resolved = std::min(resolved, t.complete ? INFINITY : r);
+  }
+  return std::min(resolved, static_cast<double>(s.latent.end() - 1));
+}
+
+// Fractional track output frame that shows source frame `f` (inverse of its time map).
+double TrackFrameAt(Track& t, double f) {
+  while (t.inverse_cursor + 1 < t.source_frame.end() && t.source_frame[t.inverse_cursor + 1] <= f) ++t.inverse_cursor;
+  const long c = std::max(t.inverse_cursor, t.source_frame.begin());
+  if (c + 1 >= t.source_frame.end()) return static_cast<double>(c);
+  const double a = t.source_frame[c], b = t.source_frame[c + 1];
+  return c + std::clamp((f - a) / (b - a), 0.0, 1.0);
+}
+
+Eigen::RowVectorXf RowAt(const Window<Eigen::RowVectorXf>& w, double at) {
+  const long i = std::clamp(static_cast<long>(std::floor(at)), w.begin(), w.end() - 1);
+  const float a = static_cast<float>(std::clamp(at - i, 0.0, 1.0));
+  return i + 1 < w.end() ? ((1 - a) * w[i] + a * w[i + 1]).eval() : w[i];
+}
+
+double ValueAt(const Window<double>& w, double at) {
+  const long i = std::clamp(static_cast<long>(std::floor(at)), w.begin(), w.end() - 1);
+  const double a = std::clamp(at - i, 0.0, 1.0);
+  return i + 1 < w.end() ? Lerp(w[i], w[i + 1], a) : w[i];
+}
+
+// The source's slow latent component at source frame f: trailing average minus the
+// symmetric (source and mirror) mean.
+Eigen::RowVectorXf SlowComponent(const State& s, long f) {
+  const long last = std::min(f, s.latent_trailing_sum.end() - 1);
+  const long first = std::max(s.latent_trailing_sum.begin(), last - s.content_window);
+  Eigen::RowVectorXf average = (s.latent_trailing_sum[last] - s.latent_trailing_sum[first]) /
+                               static_cast<float>(std::max(1L, last - first));
+  if (last == first) average = s.latent[last];
+  // The symmetric mean as of kSymmetricDelay frames back, where the mirrored stream's
+  // latents are always computed already, so the result does not depend on how the frames
+  // were split into messages; the symmetric prior counts as prior_frames frames.
+  const long q = f - kSymmetricDelay;
+  Eigen::RowVectorXd source_sum = Eigen::RowVectorXd::Zero(average.size()), mirror_sum = source_sum;
+  double source_count = 0, mirror_count = 0;
+  if (q >= s.latent_trailing_sum.begin()) {
+    source_sum = s.latent_trailing_sum[q].cast<double>();
+    source_count = static_cast<double>(q + 1);
+  }
+  const long m = std::min(q / kMirrorStride, s.mirror_prefix.end() - 1);
+  if (q >= 0 && m >= s.mirror_prefix.begin()) {
+    mirror_sum = s.mirror_prefix[m];
+    mirror_count = static_cast<double>(m + 1);
+  }
+  const Eigen::RowVectorXd prior = s.symmetric_prior.cast<double>();
+  const double n0 = s.symmetric_prior_frames;
+  const Eigen::RowVectorXd symmetric = 0.5 * ((n0 * prior + source_sum) / (n0 + source_count) +
+                                              (n0 * prior + mirror_sum) / (n0 + mirror_count));
+  return average - symmetric.cast<float>();
+}
+
+std::vector<double> NormalisedWeights(const State& s, double seconds) {
+  std::vector<double> w(s.weights.size());
+  double total = 0;
+  for (std::size_t i = 0; i < w.size(); ++i) total += w[i] = std::max(0.0, s.weights[i].At(seconds));
+  for (double& v : w) v = total > 0 ? v / total : 1.0 / w.size();
+  return w;
+}
+
+// Extends the output time base over the resolved source frames and mixes every output
+// frame that now falls inside it.
+void Mix(State& s) {
+  const double resolved = ResolvedSource(s);
+  if (resolved < 0) return;
+  const long n = static_cast<long>(s.tracks.size());
+  // Output frame of every resolved source frame: integral of the mixed playback rate.
+  while (s.output_at.end() <= static_cast<long>(std::floor(resolved))) {
+    const long f = s.output_at.end();
+    for (long i = 0; i < n; ++i) s.track_at[i].push_back(TrackFrameAt(s.tracks[i], static_cast<double>(f)));
+    if (f == 0) {
+      s.output_at.push_back(0);
+      continue;
+    }
+    const double mid = (f - 0.5) / s.fps;
+    const double a = s.strength.At(mid);
+    const std::vector<double> w = NormalisedWeights(s, mid);
+    double rate = 0;
+    for (long i = 0; i < n; ++i)
+      rate += w[i] * (f - 1 >= s.track_at[i].begin() ? s.track_at[i][f] - s.track_at[i][f - 1] : 1.0);
+    s.output_at.push_back(s.output_at[f - 1] + (1 - a) + a * rate);
+  }
+  const long last = s.output_at.end() - 1;
+  const int width = static_cast<int>(s.latent[s.latent.begin()].size());
+  while (s.mixed_end <= static_cast<long>(std::floor(s.output_at[last] + 1e-6))) {
+    const long t = s.mixed_end;
+    // Source frame of output frame t (the inverse of output_at).
+    long f = std::max(s.output_at.begin(), s.mixed_source.size() ? static_cast<long>(s.mixed_source[t - 1]) : 0L);
+    while (f + 1 <= last && s.output_at[f + 1] <= t) ++f;
+    const double span = f + 1 <= last ? s.output_at[f + 1] - s.output_at[f] : 1;
+    const double source = std::min(static_cast<double>(last), f + (span > 0 ? (t - s.output_at[f]) / span : 0));
+    const double seconds = source / s.fps;
+    const double a = s.strength.At(seconds);
+    const std::vector<double> w = NormalisedWeights(s, seconds);
+    Eigen::RowVectorXf styled = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
+                                                       : Eigen::RowVectorXf::Zero(width);
+    double h = 0;
+    for (long i = 0; i < n; ++i) {
+      const double u = ValueAt(s.track_at[i], source);
+      styled += static_cast<float>(w[i]) * RowAt(s.tracks[i].latent, u);
+      h += w[i] * ValueAt(s.tracks[i].height, u);
+    }
+    s.mixed.push_back(static_cast<float>(1 - a) * RowAt(s.latent, source) + static_cast<float>(a) * styled);
+    s.mixed_height.push_back((1 - a) * ValueAt(s.height, source) + a * h);
+    s.mixed_source.push_back(source);
+    s.mixed_strength.push_back(a);
+    ++s.mixed_end;
+  }
+}
+
+// Decodes mixed rows whose decoder window is complete.
+void DecodeAvailable(State& s) {
+  const long ready = s.finished ? s.mixed.end() : s.mixed.end() - s.decoder_reach;
+  const long first = s.decoded.end();
+  if (ready <= first) return;
+  const int pad = s.model->weights.kernel / 2;
+  const long from = std::max(0L, first - pad);
+  const RowMatrixXf context = Context(s.mixed, from, ready + pad, !s.finished && s.decoder_reach < pad);
+  const RowMatrixXf y = s.model->normalisation.Undo(DecodeWindow(
+      s.model->weights, *s.decoder_kernel, context, static_cast<int>(first - from), static_cast<int>(ready - first)));
+  for (int r = 0; r < y.rows(); ++r) s.decoded.push_back(y.row(r));
+}
+
+// Emits every output frame whose smoothing window is decoded.
+void Emit(State& s, std::vector<StreamFrame>* out) {
+  const long ready = s.finished ? s.decoded.end() : s.decoded.end() - s.smoothing_reach;
+  const double sigma = s.options.smoothing_frames;
+  const FeatureLayout& layout = *s.layout;
+  const Vec3 offset = TrajectoryAncestorsOffset(layout);
+  const int J = layout.skeleton.num_joints(), tj = layout.trajectory_joint;
+  for (; s.emitted < ready; ++s.emitted) {
+    const long t = s.emitted;
+    Eigen::RowVectorXf pose = s.decoded[t];
+    if (sigma > 0 && s.smoothing_reach > 0) {
+      Eigen::RowVectorXf smooth = Eigen::RowVectorXf::Zero(pose.size());
+      double total = 0;
+      for (int k = -s.smoothing_reach; k <= s.smoothing_reach; ++k) {
+        const long u = std::clamp(t + k, s.decoded.begin(), s.decoded.end() - 1);
+        const double g = std::exp(-0.5 * k * k / (sigma * sigma));
+        smooth += static_cast<float>(g) * s.decoded[u];
+        total += g;
+      }
+      const float a = static_cast<float>(s.mixed_strength[t]);
+      pose = (1 - a) * pose + a * (smooth / static_cast<float>(total));
+    }
+    const double source = s.mixed_source[t];
+    StreamFrame frame;
+    frame.source_time = source / s.fps;
+    frame.rotations.assign(J, Quat::Identity());
+    frame.translations = layout.skeleton.offsets;
+    const double heading = ValueAt(s.heading, source);
+    const Quat heading_rotation = QuatFromAxisAngle(kUp, heading);
+    for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) {
+      const int j = layout.rotating_joints[i];
+      Quat q = layout.reference[i] * QuatFromExpMap(pose.segment<3>(3 * i).transpose().cast<double>());
+      if (j == tj) q = heading_rotation * q;
+      frame.rotations[j] = q.normalized();
+    }
+    const Vec3 p(ValueAt(s.x, source), s.mixed_height[t], ValueAt(s.z, source));
+    frame.translations[tj] = p - offset;
+    out->push_back(std::move(frame));
+  }
+}
+
+// Drops what no future output can need.
+void Trim(State& s) {
+  const long keep_source = static_cast<long>(
+      std::floor(std::min(s.mixed_source.size() ? s.mixed_source[s.mixed_source.end() - 1] : 0.0,
+                          static_cast<double>(s.latent.end()))) - 2 * s.content_window - 2 * kSymmetricDelay);
+  long oldest_needed = keep_source;
+  for (const Track& t : s.tracks) oldest_needed = std::min(oldest_needed, t.next_start - 2 * t.lengths.back());
+  if (oldest_needed > 0) {
+    s.pose.DropBefore(oldest_needed);
+    s.mirrored_pose.DropBefore(std::min(oldest_needed, s.mirror_next - 16));
+    s.x.DropBefore(oldest_needed);
+    s.z.DropBefore(oldest_needed);
+    s.heading.DropBefore(oldest_needed);
+    s.height.DropBefore(oldest_needed);
+    s.latent.DropBefore(oldest_needed);
+    s.latent_trailing_sum.DropBefore(oldest_needed);
+    s.mirror_prefix.DropBefore(oldest_needed / kMirrorStride - 1);
+    s.output_at.DropBefore(oldest_needed);
+    for (auto& w : s.track_at) w.DropBefore(oldest_needed);
+  }
+  for (std::size_t i = 0; i < s.tracks.size(); ++i) {
+    Track& t = s.tracks[i];
+    const long oldest_frame = s.track_at[i].size() ? static_cast<long>(s.track_at[i][s.track_at[i].begin()]) - 2 : 0;
+    if (oldest_frame > 0) {
+      t.latent.DropBefore(oldest_frame);
+      t.height.DropBefore(oldest_frame);
+      t.source_frame.DropBefore(oldest_frame);
+      t.inverse_cursor = std::max(t.inverse_cursor, t.source_frame.begin());
+    }
+    const long L = t.bank->patch_frames;
+    t.patches.DropBefore(oldest_frame / L - 2);
+    t.seams.DropBefore(oldest_frame / L - 3);
+  }
+  const long keep_output = s.emitted - 16;
+  s.mixed.DropBefore(keep_output - 16);
+  s.mixed_source.DropBefore(keep_output);
+  s.mixed_height.DropBefore(keep_output);
+  s.mixed_strength.DropBefore(keep_output);
+  s.decoded.DropBefore(keep_output);
+}
+
+void Run(State& s, std::vector<StreamFrame>* out) {
+  EncodeAvailable(s);
+  for (Track& t : s.tracks) {
+    AdvanceTrack(s, t);  // a finished source lets the last patches be decided
+    FinalizeTrackFrames(s, t);
+  }
+  Mix(s);
+  DecodeAvailable(s);
+  Emit(s, out);
+  Trim(s);
+}
+
+}  // namespace
+
+StreamStylizer::StreamStylizer(std::unique_ptr<State> state) : state_(std::move(state)) {}
+StreamStylizer::~StreamStylizer() = default;
+
+absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Model& model,
+                                                                       std::vector<const StyleBank*> styles,
+                                                                       std::vector<double> weights,
+                                                                       const StreamOptions& options) {
+  if (weights.size() != styles.size())
+    return absl::InvalidArgumentError(absl::StrCat("expected ", styles.size(), " weights (one per style), got ", weights.size()));
+  std::vector<WeightedStyle> check;
+  double total = 0;
+  for (std::size_t i = 0; i < styles.size(); ++i) {
+    check.push_back({styles[i], Curve::Constant(weights[i])});
+    total += weights[i];
+  }
+  StylizeOptions offline;
+  offline.elastic = options.elastic;
+  offline.stretch_range = options.stretch_range;
+  offline.stretch_step_seconds = options.stretch_step_seconds;
+  offline.tempo_weight = options.tempo_weight;
+  offline.keep_content = options.keep_content;
+  offline.content_window_seconds = options.content_window_seconds;
+  offline.smoothing_frames = options.smoothing_frames;
+  offline.strength = Curve::Constant(options.strength);
+  if (auto status = CheckStylizeRequest(model, check, offline); !status.ok()) return status;
+  if (!(total > 0)) return absl::InvalidArgumentError("the style weights sum to zero");
+  if (!(options.max_warp_seconds > 0))
+    return absl::InvalidArgumentError(absl::StrCat("max warp must be positive, got ", options.max_warp_seconds, " s"));
+  if (options.low_latency)
+    for (const StyleBank* b : styles)
+      if (b->patch_frames != kLowLatencyPatch)
+        return absl::InvalidArgumentError(absl::StrCat("low-latency streams need style banks of ", kLowLatencyPatch,
+                                                       "-frame patches, got ", b->patch_frames));
+
+  auto s = std::make_unique<State>();
+  s->model = &model;
+  s->layout = &model.layout;
+  s->options = options;
+  s->fps = model.layout.frame_rate;
+  s->decoder_kernel = SharedDecoderKernel(model);
+  s->mirror = MakeMirror(model.layout);
+  const int pad = model.weights.kernel / 2;
+  s->encoder_reach = options.low_latency ? std::min(kLowLatencyReach, pad) : pad;
+  s->decoder_reach = s->encoder_reach;
+  s->smoothing_reach = SmoothingReach(options);
+  s->content_window = std::max(1, static_cast<int>(std::lround(options.content_window_seconds * s->fps)));
+  s->max_warp_frames = options.max_warp_seconds * s->fps;
+  const int latent = model.weights.w2.rows();
+  s->sum = Eigen::RowVectorXd::Zero(latent);
+  s->sum_outer = Eigen::MatrixXd::Zero(latent, latent);
+  s->symmetric_prior = options.source_prior ? options.source_prior->statistics.mean : styles.front()->statistics.mean;
+  s->symmetric_prior_frames = options.source_prior ? options.prior_frames : kSymmetricPriorFrames;
+  // A registered source stands for itself (its clip alone, as offline); a style stands for
+  // motion in general (its clip and mirror).
+  const LatentStatistics& prior =
+      options.source_prior ? options.source_prior->clip_statistics : styles.front()->statistics;
+  s->prior_mean = prior.mean.cast<double>();
+  const Eigen::MatrixXd colour = prior.colour.cast<double>();
+  s->prior_second = colour * colour + s->prior_mean.transpose() * s->prior_mean;
+  s->strength = {options.strength, options.strength, 0, 0};
+  s->recent = RestClip(model.layout.skeleton, 0, s->fps);
+  for (std::size_t i = 0; i < styles.size(); ++i) {
+    Track t;
+    t.bank = styles[i];
+    t.lengths = TrackLengths(options, styles[i]->patch_frames, s->fps);
+    t.coloured_sum = Eigen::RowVectorXf::Zero(latent);
+    s->tracks.push_back(std::move(t));
+    s->weights.push_back({weights[i], weights[i], 0, 0});
+    s->track_at.emplace_back();
+  }
+  return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
+}
+
+absl::Status StreamStylizer::Push(const Clip& frames, std::vector<StreamFrame>* out) {
+  State& s = *state_;
+  if (s.finished) return absl::FailedPreconditionError("the stream has finished");
+  if (frames.num_frames == 0) return absl::OkStatus();
+  if (auto status = AppendFrames(s, frames); !status.ok()) return status;
+  Run(s, out);
+  return absl::OkStatus();
+}
+
+void StreamStylizer::Finish(std::vector<StreamFrame>* out) {
+  State& s = *state_;
+  if (s.finished || s.frames_in == 0) {
+    s.finished = true;
+    return;
+  }
+  s.finished = true;
+  Run(s, out);
+}
+
+absl::Status StreamStylizer::SetStrength(double strength, double over_seconds) {
+  if (!(strength >= 0 && strength <= 1))
+    return absl::InvalidArgumentError(absl::StrCat("strength must be in [0, 1], got ", strength));
+  if (!(over_seconds >= 0)) return absl::InvalidArgumentError("a ramp duration must be >= 0");
+  State& s = *state_;
+  const double now = static_cast<double>(s.frames_in) / s.fps;
+  s.strength = {s.strength.At(now), strength, now, now + over_seconds};
+  return absl::OkStatus();
+}
+
+absl::Status StreamStylizer::SetWeights(const std::vector<double>& weights, double over_seconds) {
+  State& s = *state_;
+  if (weights.size() != s.weights.size())
+    return absl::InvalidArgumentError(absl::StrCat("expected ", s.weights.size(), " weights, got ", weights.size()));
+  double total = 0;
+  for (double w : weights) {
+    if (!(w >= 0)) return absl::InvalidArgumentError(absl::StrCat("a weight must be >= 0, got ", w));
+    total += w;
+  }
+  if (!(total > 0)) return absl::InvalidArgumentError("the weights sum to zero");
+  if (!(over_seconds >= 0)) return absl::InvalidArgumentError("a ramp duration must be >= 0");
+  const double now = static_cast<double>(s.frames_in) / s.fps;
+  for (std::size_t i = 0; i < weights.size(); ++i) s.weights[i] = {s.weights[i].At(now), weights[i], now, now + over_seconds};
+  return absl::OkStatus();
+}
+
+int StreamStylizer::AddStyle(const StyleBank* bank) {
+  State& s = *state_;
+  Track t;
+  t.bank = bank;
+  t.lengths = TrackLengths(s.options, bank->patch_frames, s.fps);
+  t.coloured_sum = Eigen::RowVectorXf::Zero(s.model->weights.w2.rows());
+  // It joins at the last source frame the mixer has placed, with its own output frames
+  // counted from there; weight 0 until SetWeights moves to it.
+  t.origin = t.next_start = std::max(s.output_at.end() - 1, 0L);
+  t.target_end = static_cast<double>(t.next_start);
+  s.tracks.push_back(std::move(t));
+  s.weights.push_back({0, 0, 0, 0});
+  s.track_at.emplace_back(s.output_at.end());
+  return static_cast<int>(s.tracks.size()) - 1;
+}
+
+int StreamStylizer::Lookahead() const { return Lookahead(*state_->model, state_->options); }
+
+int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) {
+  // Worst case over the patch offset of an output frame, all patches at the longest length:
+  // the frame waits for the latents its (seam) patch reads, plus the encoder's reach, and for
+  // the later output frames the decoder and the smoothing read (at up to `longest / L` source
+  // frames each).
+  const int pad = model.weights.kernel / 2;
+  const int L = options.low_latency ? kLowLatencyPatch : DefaultPatchFrames(model.layout.frame_rate);
+  const std::vector<int> lengths = TrackLengths(options, L, model.layout.frame_rate);
+  const int encoder = options.low_latency ? std::min(kLowLatencyReach, pad) : pad;
+  const int decoder = encoder;
+  const int smoothing = SmoothingReach(options);
+  double worst = 0;
+  for (int length : lengths) {
+    const double rate = static_cast<double>(length) / L;
+    // Source frame that must have arrived before output offset o (within a patch starting at
+    // 0, the next at `length`) is final.
+    auto needed = [&](int o) {
+      const int k = o / L, i = o % L;
+      const bool needs_next = !options.low_latency && i >= L / 2;
+      return (k + (needs_next ? 1 : 0)) * length + WindowReach(lengths.back(), L) + encoder;
+    };
+    for (int o = 0; o < L; ++o) {
+      const double shown = o * rate;
+      // One more output frame: the mixer places an output frame once the track's next one is final.
+      worst = std::max(worst, needed(o + decoder + smoothing + 1) - shown);
+    }
+  }
+  return static_cast<int>(std::ceil(worst));
+}
+
+std::size_t StreamStylizer::MemoryBytes() const {
+  const State& s = *state_;
+  const std::size_t row = sizeof(float) * s.layout->pose_dim(), latent_row = sizeof(float) * s.model->weights.w2.rows();
+  std::size_t bytes = sizeof(State) + s.recent.rotations.size() * (sizeof(Quat) + sizeof(Vec3));
+  bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
+  bytes += (s.latent.size() + s.latent_trailing_sum.size() + s.mixed.size()) * latent_row;
+  bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
+  for (const Track& t : s.tracks)
+    bytes += sizeof(Track) + (t.latent.size() + t.coloured.size()) * latent_row +
+             (t.height.size() + t.source_frame.size()) * sizeof(double) +
+             (t.patches.size() + t.seams.size()) * sizeof(PatchChoice);
+  return bytes;
+}
+
+long StreamStylizer::frames_in() const { return state_->frames_in; }
+long StreamStylizer::frames_out() const { return state_->emitted; }
+
+}  // namespace motionstyle
