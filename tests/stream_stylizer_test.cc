@@ -158,11 +158,12 @@ TEST_F(SyntheticStream, LookaheadsMeetTheirBoundsAndAreHonoured) {
   const Model real = *LoadModel(DefaultModelPath());  // the bundled model's kernel and rate
   EXPECT_LE(StreamStylizer::Lookahead(real, StreamOptions()), 48);
   EXPECT_LE(StreamStylizer::Lookahead(real, low), 15);
-  const StyleBank bank = *BuildStyleBank(model, Walk(2.2)), bank8 = *BuildStyleBank(model, Walk(2.2), 8);
+  // A cached 16-frame bank serves low-latency streams too (they re-cut it to 8 frames).
+  const StyleBank bank = *BuildStyleBank(model, Walk(2.2));
   for (bool low_latency : {false, true}) {
     StreamOptions options;
     options.low_latency = low_latency;
-    auto stream = *StreamStylizer::Create(model, {low_latency ? &bank8 : &bank}, {1.0}, options);
+    auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
     const Streamed out = StreamClip(*stream, Walk(1.6), 1);
     std::printf("low latency %d: worst wait %d frames, lookahead %d\n", low_latency, out.worst_wait, stream->Lookahead());
     EXPECT_LE(out.worst_wait, stream->Lookahead());

@@ -159,6 +159,7 @@ struct StreamStylizer::State {
   long mirror_next = 0;
   Window<Eigen::RowVectorXf> latent_trailing_sum;  // prefix sums for the trailing average
 
+  std::vector<std::unique_ptr<StyleBank>> owned_banks;  // low latency: banks re-cut to 8 frames
   std::vector<Track> tracks;
   std::vector<Ramp> weights;
   Ramp strength;
@@ -731,13 +732,15 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   if (!(total > 0)) return absl::InvalidArgumentError("the style weights sum to zero");
   if (!(options.max_warp_seconds > 0))
     return absl::InvalidArgumentError(absl::StrCat("max warp must be positive, got ", options.max_warp_seconds, " s"));
-  if (options.low_latency)
-    for (const StyleBank* b : styles)
-      if (b->patch_frames != kLowLatencyPatch)
-        return absl::InvalidArgumentError(absl::StrCat("low-latency streams need style banks of ", kLowLatencyPatch,
-                                                       "-frame patches, got ", b->patch_frames));
 
   auto s = std::make_unique<State>();
+  // Low latency works on shorter patches: the stream keeps its own re-cut copy of each bank.
+  if (options.low_latency)
+    for (const StyleBank*& b : styles)
+      if (b->patch_frames != kLowLatencyPatch) {
+        s->owned_banks.push_back(std::make_unique<StyleBank>(WithPatchFrames(*b, kLowLatencyPatch)));
+        b = s->owned_banks.back().get();
+      }
   s->model = &model;
   s->layout = &model.layout;
   s->options = options;
@@ -823,6 +826,10 @@ absl::Status StreamStylizer::SetWeights(const std::vector<double>& weights, doub
 
 int StreamStylizer::AddStyle(const StyleBank* bank) {
   State& s = *state_;
+  if (s.options.low_latency && bank->patch_frames != kLowLatencyPatch) {
+    s.owned_banks.push_back(std::make_unique<StyleBank>(WithPatchFrames(*bank, kLowLatencyPatch)));
+    bank = s.owned_banks.back().get();
+  }
   Track t;
   t.bank = bank;
   t.lengths = TrackLengths(s.options, bank->patch_frames, s.fps);
@@ -876,6 +883,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
   bytes += (s.latent.size() + s.latent_trailing_sum.size() + s.mixed.size()) * latent_row;
   bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
+  for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   for (const Track& t : s.tracks)
     bytes += sizeof(Track) + (t.latent.size() + t.coloured.size()) * latent_row +
              (t.height.size() + t.source_frame.size()) * sizeof(double) +

@@ -61,6 +61,10 @@ struct StyleBank {
 // model's rate) is shorter than one patch.
 absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames = 0);
 
+// The same bank cut into patches of another length (the statistics and latents do not
+// depend on it): a low-latency stream's shorter patches from a cached bank.
+StyleBank WithPatchFrames(const StyleBank& bank, int patch_frames);
+
 // The serialised form (statistics, whitened latents, heights, speeds and the facts above) and back;
 // patches are rebuilt on load. `source` names the file in errors.
 TensorFile StyleBankToTensorFile(const StyleBank& bank);
