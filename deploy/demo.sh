@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
-# The README's run command: installs what is missing, builds, and runs the main job on the
-# bundled default model: a walk converted to another style's manner and timing, with its
-# quality report and a pose strip to look at.
+# The README's run command: installs what is missing, builds, starts the gRPC server on the
+# bundled default model and streams a walk through it with the client, frame by frame, in
+# the manner and timing of another walk; then the offline converter's quality report and a
+# pose strip of the result.
 #
 #   deploy/demo.sh [SOURCE.bvh STYLE.bvh]    default: a normal and an active walk from
 #                                             $MOTIONSTYLE_DATA (default ../shared/data)
+#   MOTIONSTYLE_DEMO_PORT=50051               the port the demo server listens on
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deploy/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
-cmake --build build -j"$(nproc)" --target motionstyle
+cmake --build build -j"$(nproc)" --target motionstyle motionstyle-server motionstyle-client
 data=${MOTIONSTYLE_DATA:-$(pwd)/../shared/data}
 pick() { ls "$data"/bandai/dataset-2/dataset-2_walk_"$1"_*.bvh 2>/dev/null | head -1 || true; }
 source_clip=${1:-$(pick normal)}
@@ -20,11 +22,23 @@ if [ -z "$source_clip" ] || [ ! -f "$source_clip" ] || [ -z "$style_clip" ] || [
   exit 1
 fi
 mkdir -p out
-ms=build/engine/motionstyle
-$ms info | head -4
-$ms stylize --source "$source_clip" --style "$style_clip" --out out/stylized.bvh --time-map out/time_map.csv
-$ms stylize --source "$source_clip" --style "$style_clip" --rigid --out out/rigid.bvh
-$ms evaluate out/stylized.bvh --source "$source_clip" --style "$style_clip"
-$ms render --out out/strip.svg "$style_clip" "$source_clip" out/rigid.bvh out/stylized.bvh \
-    --labels style,source,rigid,elastic --frames 120 --every 6
-echo "demo: out/stylized.bvh (open in any BVH viewer), out/strip.svg (in a browser), out/time_map.csv"
+port=${MOTIONSTYLE_DEMO_PORT:-50051}
+client="build/client/motionstyle-client --server 127.0.0.1:$port"
+
+build/server/motionstyle-server --listen "127.0.0.1:$port" --store out/styles > out/server.log 2>&1 &
+server=$!
+trap 'kill $server 2>/dev/null || true; wait $server 2>/dev/null || true' EXIT
+for _ in $(seq 1 100); do
+  $client health >/dev/null 2>&1 && break
+  kill -0 $server 2>/dev/null || { cat out/server.log; echo "demo: the server did not start" >&2; exit 1; }
+  sleep 0.1
+done
+$client info | head -6
+echo "demo: streaming $(basename "$source_clip") through the server in the style of $(basename "$style_clip")"
+$client stylize --style "$style_clip" --in "$source_clip" --out out/streamed.bvh --realtime
+build/engine/motionstyle stylize --source "$source_clip" --style "$style_clip" --out out/stylized.bvh \
+    --time-map out/time_map.csv
+build/engine/motionstyle evaluate out/streamed.bvh --source "$source_clip" --style "$style_clip"
+build/engine/motionstyle render --out out/strip.svg "$style_clip" "$source_clip" out/stylized.bvh out/streamed.bvh \
+    --labels style,source,offline,streamed --frames 120 --every 6
+echo "demo: out/streamed.bvh (through the server), out/stylized.bvh (offline), out/strip.svg (open in a browser)"

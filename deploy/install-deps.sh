@@ -18,7 +18,7 @@ build_packages=(
   prometheus-cpp-dev libspdlog-dev
 )
 runtime_packages=(
-  libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10
+  libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10 libabsl20220623
   libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0
 )
 

@@ -1,0 +1,59 @@
+// motionstyle-client loadtest: N concurrent Stylize streams, each sending one clip in a loop
+// for a fixed time, then a report of throughput, per-frame latency and errors.
+//
+// Latency of an output frame: from sending the last input frame it depends on to receiving
+// it. That frame is the one at the output's source_time plus the stream's lookahead
+// (Started.lookahead_frames), so the algorithmic lookahead is neither hidden nor counted
+// twice; it is reported apart (frames and ms). Frames of the tail (after the half-close)
+// count from the last frame sent.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "motionstyle/bvh.h"
+#include "motionstyle/client.h"
+#include "motionstyle/latency_stats.h"
+
+namespace motionstyle::cli {
+
+struct LoadTestOptions {
+  int streams = 1;
+  double duration_seconds = 10;
+  // One frame per message at the model's frame rate; otherwise as fast as flow control
+  // allows, `frames_per_message` frames per message.
+  bool realtime = false;
+  int frames_per_message = 8;
+  // Not real time: frames a stream may have sent beyond the last one an output frame
+  // depended on (0: the lookahead + 4 messages). Keeps the test closed-loop.
+  int max_in_flight_frames = 0;
+  // Stream i uses style_ids[i % size].
+  std::vector<std::string> style_ids;
+  v1::StylizeConfig config;          // template: styles are filled in per stream
+};
+
+struct LoadTestReport {
+  int streams = 0;
+  bool realtime = false;
+  double duration_seconds = 0;       // wall time from the first stream's start to the last end
+  std::int64_t frames_sent = 0;
+  std::int64_t frames_received = 0;
+  double frames_per_second = 0;      // received, all streams together
+  LatencySummary latency;
+  int lookahead_frames = 0;
+  double lookahead_ms = 0;
+  std::int64_t streams_opened = 0;
+  std::map<std::string, std::int64_t> errors;  // status code name -> count
+};
+
+// `clip` is at the model's frame rate (`frame_rate`) in the layout the config names.
+LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options);
+
+std::string FormatReport(const LoadTestReport& report);
+nlohmann::json ReportToJson(const LoadTestReport& report);
+
+}  // namespace motionstyle::cli

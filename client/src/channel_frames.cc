@@ -1,0 +1,58 @@
+#include "motionstyle/channel_frames.h"
+
+#include <string>
+
+#include "absl/strings/str_cat.h"
+
+namespace motionstyle {
+
+v1::Skeleton SkeletonProtoFromBvh(const Bvh& bvh) {
+  v1::Skeleton skeleton;
+  for (const BvhJoint& joint : bvh.joints) {
+    v1::Joint* out = skeleton.add_joints();
+    out->set_name(joint.name);
+    out->set_parent(joint.parent);
+    for (int a = 0; a < 3; ++a) out->add_offset(joint.offset[a]);
+    for (Channel channel : joint.channels) out->add_channels(std::string(ChannelName(channel)));
+  }
+  return skeleton;
+}
+
+bool SameChannelLayout(const v1::Skeleton& skeleton, const Bvh& bvh) {
+  if (skeleton.joints_size() != static_cast<int>(bvh.joints.size())) return false;
+  for (int j = 0; j < skeleton.joints_size(); ++j) {
+    const v1::Joint& a = skeleton.joints(j);
+    const BvhJoint& b = bvh.joints[j];
+    if (a.name() != b.name || a.parent() != b.parent) return false;
+    if (a.channels_size() != static_cast<int>(b.channels.size())) return false;
+    for (int c = 0; c < a.channels_size(); ++c) {
+      if (a.channels(c) != ChannelName(b.channels[c])) return false;
+    }
+  }
+  return true;
+}
+
+void AppendFrames(const Bvh& bvh, int first, int count, v1::Frames* frames) {
+  const double* begin = bvh.motion.data() + static_cast<std::size_t>(first) * bvh.num_channels();
+  frames->mutable_values()->Add(begin, begin + static_cast<std::size_t>(count) * bvh.num_channels());
+  frames->set_count(frames->count() + count);
+}
+
+absl::StatusOr<Bvh> BvhFromChannelValues(const Bvh& layout, const std::vector<double>& values,
+                                         int num_frames, double frame_time) {
+  if (!(frame_time > 0)) return absl::InvalidArgumentError(absl::StrCat("frame time ", frame_time, " is not positive"));
+  const std::size_t expected = static_cast<std::size_t>(num_frames) * layout.num_channels();
+  if (num_frames < 0 || values.size() != expected) {
+    return absl::InvalidArgumentError(absl::StrCat("channel values: expected ", expected, " values (", num_frames,
+                                                   " frames x ", layout.num_channels(), " channels), got ",
+                                                   values.size()));
+  }
+  Bvh bvh;
+  bvh.joints = layout.joints;
+  bvh.frame_time = frame_time;
+  bvh.motion.resize(num_frames, layout.num_channels());
+  std::copy(values.begin(), values.end(), bvh.motion.data());
+  return bvh;
+}
+
+}  // namespace motionstyle

@@ -1,0 +1,175 @@
+#!/usr/bin/env bash
+# The honest check that a fresh Debian 12 machine needs nothing but what the project
+# installs: debootstraps a minimal bookworm root, copies the repository into it and runs,
+# inside a chroot, the Dockerfile's steps (deploy/install-deps.sh, the Release configure,
+# build and install of motionstyle-server and motionstyle-client, then the runtime checks:
+# the installed server starts, `motionstyle-client health` says SERVING and one clip is
+# stylised). Prints the time of every step and PASS or FAIL. Docker does not run on the
+# build machines; this runs what the Dockerfile's RUN lines run.
+#
+#   sudo deploy/chroot-check.sh [--root DIR] [--reuse] [--until deps|build] [--readme] [--keep]
+#
+#   --root DIR    where the chroot lives (default /var/tmp/motionstyle-chroot)
+#   --reuse       keep an existing root from an earlier run (skips debootstrap)
+#   --until STEP  stop with PASS after that step: deps (debootstrap + install-deps) or build
+#   --readme      also run the README's two commands inside (deploy/test.sh, deploy/demo.sh)
+#   --keep        leave the root in place afterwards (default: removed on PASS)
+#   --git         copy `git archive HEAD` instead of the working tree (build dirs excluded)
+#
+# The stylisation uses two clips from $MOTIONSTYLE_DATA (default ../shared/data), like
+# deploy/demo.sh; without them that step is skipped and said so. Needs root and the Debian
+# mirror (http://deb.debian.org/debian); installs debootstrap on the host when missing.
+# Takes roughly: debootstrap 2-4 min, install-deps 3-6 min, build 10-20 min on 2 cores.
+set -euo pipefail
+
+repo=$(cd "$(dirname "$0")/.." && pwd)
+root=/var/tmp/motionstyle-chroot
+reuse=0 until=all readme=0 keep=0 use_git=0
+mirror=http://deb.debian.org/debian
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --root) root=$2; shift 2 ;;
+    --reuse) reuse=1; shift ;;
+    --until) until=$2; shift 2 ;;
+    --readme) readme=1; shift ;;
+    --keep) keep=1; shift ;;
+    --git) use_git=1; shift ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    *) echo "chroot-check: unknown argument $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+[ "$(id -u)" -eq 0 ] || { echo "chroot-check: run as root (it debootstraps and mounts)" >&2; exit 2; }
+case "$until" in deps|build|all) ;; *) echo "chroot-check: --until deps|build" >&2; exit 2 ;; esac
+
+start=$(date +%s)
+step_start=$start
+timings=()
+step() {
+  local now; now=$(date +%s)
+  [ -n "${current:-}" ] && timings+=("$(printf '%-28s %5d s' "$current" $((now - step_start)))")
+  current=$1; step_start=$now
+  echo; echo "=== chroot-check: $1 ($((now - start)) s in)"
+}
+mounted=()
+server_pid=""
+result=FAIL
+cleanup() {
+  local rc=$?
+  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null && wait "$server_pid" 2>/dev/null || true
+  for ((i=${#mounted[@]}-1; i>=0; i--)); do
+    umount "${mounted[$i]}" 2>/dev/null || umount -l "${mounted[$i]}" 2>/dev/null || true
+  done
+  step "done"
+  echo; echo "step timings:"; printf '  %s\n' "${timings[@]}"
+  if [ "$result" = PASS ] && [ "$keep" -eq 0 ] && [ "$reuse" -eq 0 ]; then
+    # Only after every mount is gone: never rm -rf through a bind mount.
+    if ! grep -q " $root/" /proc/mounts; then rm -rf "$root"; fi
+  fi
+  echo "chroot-check: $result (total $(( $(date +%s) - start )) s; root: $root)"
+  [ "$result" = PASS ] && exit 0
+  exit $(( rc == 0 ? 1 : rc ))
+}
+trap cleanup EXIT
+trap 'exit 130' INT TERM
+
+bind() {  # bind SRC DEST-inside-root
+  mkdir -p "$root$2"
+  mount --bind "$1" "$root$2"
+  mounted+=("$root$2")
+}
+in_root() { chroot "$root" /usr/bin/env -i HOME=/root PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
+              LANG=C.UTF-8 DEBIAN_FRONTEND=noninteractive "$@"; }
+
+step "debootstrap bookworm (minbase)"
+if ! command -v debootstrap >/dev/null; then
+  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends debootstrap
+fi
+if [ "$reuse" -eq 1 ] && [ -x "$root/bin/bash" ]; then
+  echo "reusing $root"
+else
+  if grep -q " $root/" /proc/mounts; then echo "chroot-check: $root has mounts left; unmount them first" >&2; exit 1; fi
+  rm -rf "$root"
+  debootstrap --variant=minbase bookworm "$root" "$mirror"
+fi
+cp /etc/resolv.conf "$root/etc/resolv.conf"
+bind /proc /proc
+bind /sys /sys
+bind /dev /dev
+bind /dev/pts /dev/pts
+
+step "copy the repository"
+rm -rf "$root/src" && mkdir -p "$root/src"
+if [ "$use_git" -eq 1 ]; then
+  git -C "$repo" archive HEAD | tar -C "$root/src" -xf -
+else
+  tar -C "$repo" --exclude='./build*' --exclude='./out' --exclude='./.git' --exclude='./cmake-build-*' -cf - . |
+    tar -C "$root/src" -xf -
+fi
+du -sh "$root/src" | cut -f1
+
+step "deploy/install-deps.sh"
+in_root /bin/bash -c 'cd /src && deploy/install-deps.sh'
+if [ "$until" = deps ]; then result=PASS; exit 0; fi
+
+step "cmake configure + build + install"
+# The Dockerfile's build stage, word for word.
+in_root /bin/bash -c 'cd /src && rm -rf build \
+  && cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr/local \
+       -DMOTIONSTYLE_NATIVE=OFF -DMOTIONSTYLE_BUILD_TESTS=OFF -DMOTIONSTYLE_BUILD_BENCH=OFF \
+  && cmake --build build -j"$(nproc)" --target motionstyle-server motionstyle-client \
+  && cmake --install build --strip \
+  && test -x /usr/local/bin/motionstyle-server && test -x /usr/local/bin/motionstyle-client \
+  && test -f /usr/local/share/motionstyle/default.safetensors'
+if [ "$until" = build ]; then result=PASS; exit 0; fi
+
+step "runtime libraries (ldd)"
+if in_root ldd /usr/local/bin/motionstyle-server /usr/local/bin/motionstyle-client | grep 'not found'; then
+  echo "chroot-check: unresolved libraries" >&2; exit 1
+fi
+# Which packages the binaries load, for comparing with install-deps.sh --runtime.
+in_root /bin/bash -c 'ldd /usr/local/bin/motionstyle-server /usr/local/bin/motionstyle-client |
+  awk "/=> \\//{print \$3}" | sort -u | xargs -r realpath | xargs -r dpkg -S 2>/dev/null | cut -d: -f1 | sort -u' | tr '\n' ' '
+echo
+
+step "server + health + stylise"
+mkdir -p "$root/var/lib/motionstyle-check"
+log=$root/tmp/motionstyle-server.log
+chroot "$root" /usr/local/bin/motionstyle-server --listen 127.0.0.1:0 --store /var/lib/motionstyle-check \
+  >"$log" 2>&1 &
+server_pid=$!
+address=""
+for _ in $(seq 1 120); do
+  address=$(sed -n 's/.*listening on \([^ ]*:[0-9]*\).*/\1/p' "$log" | head -1)
+  [ -n "$address" ] && break
+  kill -0 "$server_pid" 2>/dev/null || { cat "$log"; echo "chroot-check: the server exited" >&2; exit 1; }
+  sleep 0.5
+done
+[ -n "$address" ] || { cat "$log"; echo "chroot-check: no 'listening on' line in 60 s" >&2; exit 1; }
+echo "server listening on $address"
+in_root motionstyle-client --server "$address" health
+in_root motionstyle-client --server "$address" info | head -4
+data=${MOTIONSTYLE_DATA:-$repo/../shared/data}
+pick() { ls "$data"/bandai/dataset-2/dataset-2_walk_"$1"_*.bvh 2>/dev/null | head -1 || true; }
+source_clip=$(pick normal)
+style_clip=$(pick active)
+if [ -n "$source_clip" ] && [ -n "$style_clip" ]; then
+  mkdir -p "$root/tmp/check"
+  cp "$source_clip" "$root/tmp/check/source.bvh"
+  cp "$style_clip" "$root/tmp/check/style.bvh"
+  in_root motionstyle-client --server "$address" stylize --style /tmp/check/style.bvh \
+    --in /tmp/check/source.bvh --out /tmp/check/stylized.bvh
+  head -c 200 "$root/tmp/check/stylized.bvh" | grep -q HIERARCHY
+  in_root motionstyle-client --server "$address" styles
+else
+  echo "chroot-check: SKIPPED the stylisation: no clips in $data/bandai/dataset-2 (set MOTIONSTYLE_DATA)"
+fi
+kill "$server_pid"; wait "$server_pid" 2>/dev/null || true; server_pid=""
+
+if [ "$readme" -eq 1 ]; then
+  step "README: deploy/test.sh"
+  if [ -d "$data/bandai" ]; then bind "$(realpath "$data")" /shared/data; fi
+  in_root /bin/bash -c 'cd /src && MOTIONSTYLE_DATA=/shared/data deploy/test.sh'
+  step "README: deploy/demo.sh"
+  in_root /bin/bash -c 'cd /src && MOTIONSTYLE_DATA=/shared/data deploy/demo.sh'
+fi
+result=PASS

@@ -1,0 +1,75 @@
+// The channel layout frames travel in on the wire, and the conversions between wire frames
+// (BVH channel values, proto Frames) and the engine's clips.
+//
+// A layout is a Bvh without motion: joints, parents, offsets and each joint's channels.
+// The model's default layout puts Xposition Yposition Zposition Zrotation Xrotation
+// Yrotation on the trajectory joint (the pelvis) and on its ancestors (a static
+// "joint_Root"), and Zrotation Xrotation Yrotation on every other joint: the pelvis carries
+// the root's motion, so it needs position channels, and ZXY is the order the bundled data's
+// exporter writes. A client whose engine uses another layout sends it in the config.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/clip.h"
+#include "motionstyle/feature_layout.h"
+#include "motionstyle/stream_stylizer.h"
+#include "motionstyle/v1/style_service.pb.h"
+
+namespace motionstyle::server {
+
+// The model's default channel layout (above), with Frame Time 1 / frame rate.
+Bvh DefaultChannelLayout(const FeatureLayout& layout);
+
+// Writes the layout's joints (names, parents, offsets, channel names) into `out`.
+void LayoutToProto(const Bvh& layout, v1::Skeleton* out);
+
+// A client's layout: the same joints as `model` (names and parents, in order; the error
+// names the joints that differ), channels from the message (names as BVH writes them; a
+// joint's rotation channels are none or all three axes), offsets from the message when
+// given (3 values) and the model's otherwise. INVALID_ARGUMENT naming the joint.
+absl::StatusOr<Bvh> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model);
+
+// The skeleton a layout describes (names, parents, offsets, end sites).
+Skeleton SkeletonOfLayout(const Bvh& layout);
+
+// Values per frame in `layout`.
+int ChannelsPerFrame(const Bvh& layout);
+
+// The clip (at `frame_rate`) of wire frames in `layout`. A count of 0 with values means
+// "as many frames as the values make". INVALID_ARGUMENT when the value count is not
+// count x channels ("expected N values per frame (J joints, N channels), got M values for
+// C frames"), when a value is not finite (naming frame, joint and channel), or for what
+// ClipFromBvh refuses.
+absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames);
+
+// Converts stylised frames to channel values in a stream's layout. Keeps the last frame it
+// converted so that Euler angles stay continuous from one batch to the next (BvhFromClip is
+// continuous within one call only).
+class FrameEncoder {
+ public:
+  // `skeleton` is the stream's (its offsets go into the output), `layout` its channels.
+  FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate);
+
+  // Appends one v1::OutputFrame per frame to `out`, numbered from the count converted so
+  // far. Errors (naming the joint) when the layout cannot hold a frame's motion.
+  absl::Status Encode(const std::vector<StreamFrame>& frames,
+                      google::protobuf::RepeatedPtrField<v1::OutputFrame>* out);
+
+  long frames_encoded() const { return next_index_; }
+
+ private:
+  Clip clip_;                      // scratch: the previous frame, then this batch
+  Bvh layout_;
+  // Per joint: the layout has no position channel for it, so its translation is the offset
+  // (the stylizer may keep the model's offsets where the client's skeleton has others).
+  std::vector<bool> offset_only_;
+  bool have_previous_ = false;
+  long next_index_ = 0;
+};
+
+}  // namespace motionstyle::server

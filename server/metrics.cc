@@ -1,0 +1,96 @@
+#include "metrics.h"
+
+#include <exception>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "prometheus/counter.h"
+#include "prometheus/exposer.h"
+#include "prometheus/family.h"
+#include "prometheus/gauge.h"
+#include "prometheus/histogram.h"
+#include "prometheus/registry.h"
+#include "prometheus/text_serializer.h"
+
+namespace motionstyle::server {
+namespace {
+
+// 0.1 ms to 1 s: the budget is a few ms beyond the lookahead, so the fine end matters.
+prometheus::Histogram::BucketBoundaries LatencyBuckets() {
+  return {0.0001, 0.00025, 0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1};
+}
+
+}  // namespace
+
+Metrics::Metrics() : registry_(std::make_shared<prometheus::Registry>()) {
+  requests_ = &prometheus::BuildCounter()
+                   .Name("motionstyle_requests_total")
+                   .Help("RPCs finished, by method and gRPC status code")
+                   .Register(*registry_);
+  active_streams_ = &prometheus::BuildGauge()
+                         .Name("motionstyle_active_streams")
+                         .Help("Stylize streams open now")
+                         .Register(*registry_)
+                         .Add({});
+  frames_ = &prometheus::BuildCounter()
+                 .Name("motionstyle_stylized_frames_total")
+                 .Help("Stylised output frames sent")
+                 .Register(*registry_)
+                 .Add({});
+  latency_ = &prometheus::BuildHistogram()
+                  .Name("motionstyle_frame_latency_seconds")
+                  .Help("Per output frame: from the arrival of the last input frame it depends on to its send")
+                  .Register(*registry_)
+                  .Add({}, LatencyBuckets());
+  cache_hits_ = &prometheus::BuildCounter()
+                     .Name("motionstyle_style_cache_hits_total")
+                     .Help("Style lookups answered from memory")
+                     .Register(*registry_)
+                     .Add({});
+  cache_misses_ = &prometheus::BuildCounter()
+                       .Name("motionstyle_style_cache_misses_total")
+                       .Help("Style lookups not in memory (loaded from the store, or unknown)")
+                       .Register(*registry_)
+                       .Add({});
+  cache_bytes_ = &prometheus::BuildGauge()
+                      .Name("motionstyle_style_cache_bytes")
+                      .Help("Bytes of style banks in the memory cache")
+                      .Register(*registry_)
+                      .Add({});
+  cache_styles_ = &prometheus::BuildGauge()
+                       .Name("motionstyle_style_cache_styles")
+                       .Help("Style banks in the memory cache")
+                       .Register(*registry_)
+                       .Add({});
+}
+
+Metrics::~Metrics() = default;
+
+absl::StatusOr<int> Metrics::Expose(const std::string& address) {
+  try {
+    exposer_ = std::make_unique<prometheus::Exposer>(address);
+  } catch (const std::exception& e) {
+    return absl::UnavailableError(absl::StrCat("cannot serve metrics on ", address, ": ", e.what()));
+  }
+  exposer_->RegisterCollectable(registry_);
+  const std::vector<int> ports = exposer_->GetListeningPorts();
+  return ports.empty() ? 0 : ports.front();
+}
+
+void Metrics::CountRequest(const std::string& method, const std::string& code) {
+  requests_->Add({{"method", method}, {"code", code}}).Increment();
+}
+void Metrics::StreamOpened() { active_streams_->Increment(); }
+void Metrics::StreamClosed() { active_streams_->Decrement(); }
+void Metrics::CountFrames(long frames) { frames_->Increment(static_cast<double>(frames)); }
+void Metrics::ObserveFrameLatency(double seconds) { latency_->Observe(seconds); }
+void Metrics::CacheHit() { cache_hits_->Increment(); }
+void Metrics::CacheMiss() { cache_misses_->Increment(); }
+void Metrics::SetCacheBytes(std::size_t bytes, std::size_t styles) {
+  cache_bytes_->Set(static_cast<double>(bytes));
+  cache_styles_->Set(static_cast<double>(styles));
+}
+
+std::string Metrics::Text() const { return prometheus::TextSerializer().Serialize(registry_->Collect()); }
+
+}  // namespace motionstyle::server

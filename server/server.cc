@@ -1,0 +1,108 @@
+#include "server.h"
+
+#include <chrono>
+#include <fstream>
+#include <sstream>
+#include <utility>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include "absl/strings/str_cat.h"
+#include "logging.h"
+
+namespace motionstyle::server {
+namespace {
+
+constexpr char kServiceName[] = "motionstyle.v1.StyleService";
+
+absl::StatusOr<std::string> ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read '", path, "'"));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const ServerConfig& config) {
+  if (config.tls_cert_file.empty() && config.tls_key_file.empty()) return grpc::InsecureServerCredentials();
+  if (config.tls_cert_file.empty() || config.tls_key_file.empty())
+    return absl::InvalidArgumentError("TLS needs both a certificate (--tls-cert) and a key (--tls-key)");
+  auto cert = ReadFile(config.tls_cert_file);
+  if (!cert.ok()) return cert.status();
+  auto key = ReadFile(config.tls_key_file);
+  if (!key.ok()) return key.status();
+  grpc::SslServerCredentialsOptions options;
+  options.pem_key_cert_pairs.push_back({*key, *cert});
+  return grpc::SslServerCredentials(options);
+}
+
+// "HOST:PORT" with the bound port in place of the requested one.
+std::string WithPort(const std::string& listen, int port) {
+  const std::size_t colon = listen.rfind(':');
+  return absl::StrCat(colon == std::string::npos ? listen : listen.substr(0, colon), ":", port);
+}
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConfig& config) {
+  std::unique_ptr<StyleServer> s(new StyleServer);
+  s->model_ = config.model;
+  if (s->model_ == nullptr) {
+    auto model = LoadModel(config.model_path);
+    if (!model.ok()) return model.status();
+    s->model_ = std::make_shared<const Model>(*std::move(model));
+  }
+  s->metrics_ = std::make_unique<Metrics>();
+  if (!config.metrics_address.empty()) {
+    auto port = s->metrics_->Expose(config.metrics_address);
+    if (!port.ok()) return port.status();
+    s->metrics_port_ = *port;
+    LogEvent(spdlog::level::info, absl::StrCat("metrics on http://", WithPort(config.metrics_address, *port), "/metrics"), {});
+  }
+  auto store = StyleStore::Open(*s->model_, config.store_directory, config.cache_bytes, s->metrics_.get());
+  if (!store.ok()) return store.status();
+  s->store_ = *std::move(store);
+  s->service_ = std::make_unique<StyleServiceImpl>(*s->model_, s->store_.get(), s->metrics_.get(), config.service);
+  auto credentials = Credentials(config);
+  if (!credentials.ok()) return credentials.status();
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  builder.AddListeningPort(config.listen, *credentials, &s->port_);
+  builder.RegisterService(s->service_.get());
+  builder.SetMaxReceiveMessageSize(config.service.max_message_bytes);
+  // Each stream holds a thread; leave room for the unary RPCs and the health checks so
+  // that the stream limit, not the thread pool, is what refuses a stream.
+  grpc::ResourceQuota quota("motionstyle");
+  quota.SetMaxThreads(config.service.max_streams + 32);
+  builder.SetResourceQuota(quota);
+  s->server_ = builder.BuildAndStart();
+  if (s->server_ == nullptr || s->port_ == 0)
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", config.listen));
+  s->address_ = WithPort(config.listen, s->port_);
+  grpc::HealthCheckServiceInterface* health = s->server_->GetHealthCheckService();
+  health->SetServingStatus(kServiceName, true);
+  health->SetServingStatus(true);
+  LogEvent(spdlog::level::info, absl::StrCat("listening on ", s->address_),
+           {Field("model_id", s->model_->id), Field("tls", config.tls_cert_file.empty() ? "no" : "yes"),
+            Field("max_streams", static_cast<double>(config.service.max_streams))});
+  return s;
+}
+
+StyleServer::~StyleServer() {
+  if (server_ != nullptr && !shut_down_) Shutdown(absl::ZeroDuration());
+  if (server_ != nullptr) server_->Wait();
+}
+
+void StyleServer::Shutdown(absl::Duration grace) {
+  if (shut_down_.exchange(true)) return;
+  server_->GetHealthCheckService()->Shutdown();
+  LogEvent(spdlog::level::info, "shutting down", {Field("grace_seconds", absl::ToDoubleSeconds(grace))});
+  server_->Shutdown(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(grace));
+}
+
+void StyleServer::Wait() { server_->Wait(); }
+
+}  // namespace motionstyle::server

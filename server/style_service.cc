@@ -1,0 +1,456 @@
+#include "style_service.h"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/strings/str_cat.h"
+#include "channel_layout.h"
+#include "logging.h"
+#include "motionstyle/stream_stylizer.h"
+
+namespace motionstyle::server {
+namespace {
+
+using grpc::Status;
+using grpc::StatusCode;
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+Status FromAbsl(const absl::Status& status) {
+  return Status(static_cast<StatusCode>(status.code()), std::string(status.message()));
+}
+
+Status Invalid(const std::string& message) { return Status(StatusCode::INVALID_ARGUMENT, message); }
+
+Status UnknownStyle(const std::string& id) {
+  return Status(StatusCode::NOT_FOUND, absl::StrCat("style ", id, " is not registered on this server: register it and retry"));
+}
+
+const char* CodeName(StatusCode code) {
+  static const char* const kNames[] = {"OK",      "CANCELLED",          "UNKNOWN",           "INVALID_ARGUMENT",
+                                       "DEADLINE_EXCEEDED", "NOT_FOUND", "ALREADY_EXISTS", "PERMISSION_DENIED",
+                                       "RESOURCE_EXHAUSTED", "FAILED_PRECONDITION", "ABORTED", "OUT_OF_RANGE",
+                                       "UNIMPLEMENTED", "INTERNAL", "UNAVAILABLE", "DATA_LOSS", "UNAUTHENTICATED"};
+  const int i = static_cast<int>(code);
+  return i >= 0 && i <= 16 ? kNames[i] : "UNKNOWN";
+}
+
+void FillStyleInfo(const StyleSummary& summary, v1::StyleInfo* info) {
+  info->set_style_id(summary.id);
+  info->set_name(summary.name);
+  info->set_frames(summary.frames);
+  info->set_cadence(summary.cadence);
+  info->set_memory_bytes(static_cast<std::int64_t>(summary.memory_bytes));
+}
+
+StreamOptions LatencyOptions(bool low_latency) {
+  StreamOptions options;
+  options.low_latency = low_latency;
+  return options;
+}
+
+// Arrival times of the most recent input frames, to measure each output frame's latency
+// from the last input frame it depends on. Bounded: older frames share the oldest time kept.
+class ArrivalLog {
+ public:
+  void Add(long frames, double time) {
+    for (long i = 0; i < frames; ++i) times_[static_cast<std::size_t>(count_++ % kCapacity)] = time;
+  }
+  // Arrival of input frame `frame` (clamped to the frames seen and the frames kept).
+  double At(long frame) const {
+    frame = std::clamp(frame, std::max(0L, count_ - kCapacity), count_ - 1);
+    return times_[static_cast<std::size_t>(frame % kCapacity)];
+  }
+  long count() const { return count_; }
+
+ private:
+  static constexpr long kCapacity = 1024;  // 34 s at 30 frames/s, 8 KB
+  std::vector<double> times_ = std::vector<double>(kCapacity, 0.0);
+  long count_ = 0;
+};
+
+}  // namespace
+
+// Per RPC: the bearer-token check, then on exit one log line (method, code, duration, peer)
+// and the request counter.
+class StyleServiceImpl::RpcScope {
+ public:
+  RpcScope(const StyleServiceImpl& service, const char* method, const grpc::ServerContext& context)
+      : service_(service), method_(method), context_(context), start_(Now()) {}
+
+  Status Finish(Status status) {
+    const char* code = CodeName(status.error_code());
+    // A stream whose deadline passed is reported to the client as DEADLINE_EXCEEDED by gRPC.
+    if (status.error_code() == StatusCode::CANCELLED && context_.deadline() <= std::chrono::system_clock::now())
+      code = "DEADLINE_EXCEEDED";
+    if (service_.metrics_ != nullptr) service_.metrics_->CountRequest(method_, code);
+    std::vector<LogField> fields = {Field("method", method_), Field("code", code),
+                                    Field("ms", 1000 * (Now() - start_)), Field("peer", context_.peer())};
+    fields.insert(fields.end(), extra_.begin(), extra_.end());
+    if (!status.ok()) fields.push_back(Field("error", status.error_message()));
+    LogEvent(status.ok() ? spdlog::level::info : spdlog::level::warn, "rpc", fields);
+    return status;
+  }
+  void Note(LogField field) { extra_.push_back(std::move(field)); }
+
+ private:
+  const StyleServiceImpl& service_;
+  const std::string method_;
+  const grpc::ServerContext& context_;
+  const double start_;
+  std::vector<LogField> extra_;
+};
+
+// One of --max-streams stream slots, held for a stream's life.
+class StyleServiceImpl::StreamSlot {
+ public:
+  explicit StreamSlot(StyleServiceImpl& service) : service_(service) {
+    acquired_ = ++service_.active_streams_ <= service_.options_.max_streams;
+    if (!acquired_) {
+      --service_.active_streams_;
+    } else if (service_.metrics_ != nullptr) {
+      service_.metrics_->StreamOpened();
+    }
+  }
+  ~StreamSlot() {
+    if (!acquired_) return;
+    --service_.active_streams_;
+    if (service_.metrics_ != nullptr) service_.metrics_->StreamClosed();
+  }
+  bool acquired() const { return acquired_; }
+
+ private:
+  StyleServiceImpl& service_;
+  bool acquired_ = false;
+};
+
+// What one Stylize stream holds. The styles' shared pointers keep their banks alive while
+// the stylizer uses them, even if they are evicted or deleted meanwhile.
+struct StyleServiceImpl::Stream {
+  std::vector<std::shared_ptr<const StoredStyle>> styles;  // config styles, then added ones
+  std::shared_ptr<const StoredStyle> source_prior;
+  std::unique_ptr<StreamStylizer> stylizer;
+  Bvh layout;
+  std::unique_ptr<FrameEncoder> encoder;
+  ArrivalLog arrivals;
+  double frame_rate = 30;
+  int lookahead = 0;
+  double flush_time = 0;  // when the client half-closed (the tail depends on that)
+};
+
+StyleServiceImpl::StyleServiceImpl(const Model& model, StyleStore* store, Metrics* metrics, ServiceOptions options)
+    : model_(model),
+      store_(store),
+      metrics_(metrics),
+      options_(std::move(options)),
+      default_layout_(DefaultChannelLayout(model.layout)),
+      lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(false))),
+      low_latency_lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(true))) {
+  // Eigen's GEMM threads spin while they wait, and parallelism comes from concurrent
+  // streams anyway. (Eigen keeps this setting process-wide.)
+  Eigen::setNbThreads(1);
+}
+
+Status StyleServiceImpl::Authorize(const grpc::ServerContext& context) const {
+  if (options_.auth_token.empty()) return Status::OK;
+  const auto& metadata = context.client_metadata();
+  auto it = metadata.find("authorization");
+  if (it == metadata.end()) return Status(StatusCode::UNAUTHENTICATED, "missing 'authorization: Bearer <token>' metadata");
+  const std::string expected = "Bearer " + options_.auth_token;
+  const grpc::string_ref& got = it->second;
+  if (got.size() != expected.size() || std::string(got.data(), got.size()) != expected)
+    return Status(StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
+  return Status::OK;
+}
+
+Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest*,
+                                      v1::ModelInfo* response) {
+  RpcScope scope(*this, "GetModelInfo", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  response->set_model_id(model_.id);
+  response->set_frame_rate(model_.layout.frame_rate);
+  LayoutToProto(default_layout_, response->mutable_skeleton());
+  response->set_channels_per_frame(ChannelsPerFrame(default_layout_));
+  response->set_lookahead_frames(lookahead_);
+  response->set_low_latency_lookahead_frames(low_latency_lookahead_);
+  v1::Limits* limits = response->mutable_limits();
+  limits->set_max_frames_per_message(options_.max_frames_per_message);
+  limits->set_max_message_bytes(options_.max_message_bytes);
+  limits->set_max_stream_frames(options_.max_stream_frames);
+  limits->set_max_concurrent_streams(options_.max_streams);
+  limits->set_max_style_frames(options_.max_style_frames);
+  limits->set_min_style_frames(DefaultPatchFrames(model_.layout.frame_rate));
+  for (const auto& [key, value] : model_.provenance) (*response->mutable_provenance())[key] = value;
+  return scope.Finish(Status::OK);
+}
+
+Status StyleServiceImpl::RegisterStyle(grpc::ServerContext* context, const v1::RegisterStyleRequest* request,
+                                       v1::StyleInfo* response) {
+  RpcScope scope(*this, "RegisterStyle", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  Status status = DoRegisterStyle(*request, response);
+  if (status.ok()) scope.Note(Field("style_id", response->style_id()));
+  return scope.Finish(status);
+}
+
+Status StyleServiceImpl::DoRegisterStyle(const v1::RegisterStyleRequest& request, v1::StyleInfo* response) {
+  absl::StatusOr<Clip> clip;
+  if (request.has_bvh_text()) {
+    BvhLimits limits;
+    limits.max_bytes = static_cast<std::size_t>(options_.max_message_bytes);
+    auto bvh = ParseBvh(request.bvh_text(), "bvh_text", limits);
+    if (!bvh.ok()) return FromAbsl(bvh.status());
+    clip = ClipFromBvh(*bvh);
+  } else if (request.has_frames()) {
+    clip = ClipFromFrames(default_layout_, model_.layout.frame_rate, request.frames());
+  } else {
+    return Invalid("give the style as bvh_text or frames");
+  }
+  if (!clip.ok()) return FromAbsl(clip.status());
+  if (std::string mismatch = DescribeSkeletonMismatch(model_.layout, clip->skeleton); !mismatch.empty())
+    return Invalid(absl::StrCat("the style's skeleton is not the model's: ", mismatch));
+  // Canonical frames: the model's rate, whatever the file's.
+  const double rate = model_.layout.frame_rate;
+  if (std::abs(clip->frame_rate - rate) > 1e-6 * rate) *clip = Resample(*clip, rate);
+  const int min_frames = DefaultPatchFrames(rate);
+  if (clip->num_frames < min_frames)
+    return Invalid(absl::StrCat("the style clip is too short: ", clip->num_frames, " frames at ", rate,
+                                " frames/s, at least ", min_frames, " (one patch)"));
+  if (clip->num_frames > options_.max_style_frames)
+    return Invalid(absl::StrCat("the style clip is too long: ", clip->num_frames, " frames at ", rate,
+                                " frames/s, at most ", options_.max_style_frames));
+
+  const std::string id = StyleIdOf(model_.id, *clip);
+  std::shared_ptr<const StoredStyle> existing = store_->Get(id);
+  if (existing != nullptr && (request.name().empty() || request.name() == existing->name)) {
+    FillStyleInfo(*store_->Describe(id), response);
+    return Status::OK;
+  }
+  StyleBank bank;
+  if (existing != nullptr) {
+    bank = existing->bank;  // only the name changes
+  } else {
+    auto built = BuildStyleBank(model_, *clip);
+    if (!built.ok()) return FromAbsl(built.status());
+    bank = *std::move(built);
+  }
+  auto stored = store_->Put(id, request.name(), std::move(bank));
+  if (!stored.ok()) return FromAbsl(stored.status());
+  FillStyleInfo({id, (*stored)->name, (*stored)->bank.clip_frames, (*stored)->bank.cadence,
+                 (*stored)->bank.MemoryBytes()},
+                response);
+  return Status::OK;
+}
+
+Status StyleServiceImpl::ListStyles(grpc::ServerContext* context, const v1::ListStylesRequest*,
+                                    v1::ListStylesResponse* response) {
+  RpcScope scope(*this, "ListStyles", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  for (const StyleSummary& summary : store_->List()) FillStyleInfo(summary, response->add_styles());
+  return scope.Finish(Status::OK);
+}
+
+Status StyleServiceImpl::GetStyle(grpc::ServerContext* context, const v1::GetStyleRequest* request,
+                                  v1::StyleInfo* response) {
+  RpcScope scope(*this, "GetStyle", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  std::optional<StyleSummary> summary = store_->Describe(request->style_id());
+  if (!summary) return scope.Finish(UnknownStyle(request->style_id()));
+  FillStyleInfo(*summary, response);
+  return scope.Finish(Status::OK);
+}
+
+Status StyleServiceImpl::DeleteStyle(grpc::ServerContext* context, const v1::DeleteStyleRequest* request,
+                                     v1::DeleteStyleResponse* response) {
+  RpcScope scope(*this, "DeleteStyle", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  response->set_deleted(store_->Delete(request->style_id()));
+  return scope.Finish(Status::OK);
+}
+
+Status StyleServiceImpl::Stylize(grpc::ServerContext* context,
+                                 grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream) {
+  RpcScope scope(*this, "Stylize", *context);
+  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
+  StreamSlot slot(*this);
+  if (!slot.acquired())
+    return scope.Finish(Status(StatusCode::RESOURCE_EXHAUSTED,
+                               absl::StrCat("the server is at its limit of ", options_.max_streams,
+                                            " concurrent streams: retry later or on another replica")));
+  // This thread's OpenMP regions (the engine parallelises some loops) run on it alone.
+  omp_set_num_threads(1);
+  return scope.Finish(DoStylize(context, stream));
+}
+
+Status StyleServiceImpl::DoStylize(grpc::ServerContext* context,
+                                   grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer) {
+  v1::StylizeRequest request;
+  if (!writer->Read(&request))
+    return context->IsCancelled() ? Status(StatusCode::CANCELLED, "the client went away") : Status::OK;
+  if (!request.has_config()) return Invalid("the first message must be a config");
+  Stream stream;
+  if (Status opened = OpenStream(request.config(), &stream); !opened.ok()) return opened;
+
+  v1::StylizeResponse response;
+  response.mutable_started()->set_lookahead_frames(stream.lookahead);
+  response.mutable_started()->set_model_id(model_.id);
+  if (!writer->Write(response)) return Status(StatusCode::CANCELLED, "the client went away");
+
+  // One message at a time: while this thread works, gRPC stops reading from the socket
+  // once its window fills, which is what slows a client that sends too fast.
+  while (writer->Read(&request)) {
+    if (context->IsCancelled()) break;
+    response.Clear();
+    Status status;
+    switch (request.message_case()) {
+      case v1::StylizeRequest::kFrames:
+        status = PushFrames(request.frames(), &stream, &response);
+        break;
+      case v1::StylizeRequest::kControl:
+        status = ApplyControl(request.control(), &stream);
+        break;
+      case v1::StylizeRequest::kConfig:
+        status = Invalid("a config may only be the first message of a stream");
+        break;
+      default:
+        status = Invalid("empty message: expected frames or a control");
+    }
+    if (!status.ok()) return status;
+    if (Status sent = Send(context, writer, &stream, &response); !sent.ok()) return sent;
+  }
+  if (context->IsCancelled()) return Status(StatusCode::CANCELLED, "the client cancelled or its deadline passed");
+
+  // Half-close: the tail.
+  stream.flush_time = Now();
+  std::vector<StreamFrame> tail;
+  stream.stylizer->Finish(&tail);
+  response.Clear();
+  if (absl::Status encoded = stream.encoder->Encode(tail, response.mutable_frames()); !encoded.ok())
+    return FromAbsl(encoded);
+  return Send(context, writer, &stream, &response);
+}
+
+Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* stream) {
+  if (config.styles_size() == 0) return Invalid("the config names no style");
+  std::vector<const StyleBank*> banks;
+  std::vector<double> weights;
+  bool any_weight = false;
+  for (const v1::WeightedStyle& ws : config.styles()) {
+    std::shared_ptr<const StoredStyle> style = store_->Get(ws.style_id());
+    if (style == nullptr) return UnknownStyle(ws.style_id());
+    if (!(ws.weight() >= 0) || !std::isfinite(ws.weight()))
+      return Invalid(absl::StrCat("style ", ws.style_id(), ": weight ", ws.weight(), " is not a finite number >= 0"));
+    any_weight |= ws.weight() > 0;
+    banks.push_back(&style->bank);
+    weights.push_back(ws.weight());
+    stream->styles.push_back(std::move(style));
+  }
+  // All weights unset (0): the styles weigh the same.
+  if (!any_weight) std::fill(weights.begin(), weights.end(), 1.0);
+
+  StreamOptions options;
+  options.elastic = !config.rigid();
+  options.low_latency = config.low_latency();
+  if (config.max_warp_seconds() < 0 || !std::isfinite(config.max_warp_seconds()))
+    return Invalid("max_warp_seconds must be >= 0 (0: the default of 2 s)");
+  if (config.max_warp_seconds() > 0) options.max_warp_seconds = config.max_warp_seconds();
+  options.strength = config.has_strength() || config.strength() != 0 ? config.strength() : 1.0;
+  if (!config.source_statistics_style_id().empty()) {
+    stream->source_prior = store_->Get(config.source_statistics_style_id());
+    if (stream->source_prior == nullptr) return UnknownStyle(config.source_statistics_style_id());
+    options.source_prior = &stream->source_prior->bank;
+  }
+
+  if (config.has_input_skeleton() && config.input_skeleton().joints_size() > 0) {
+    auto layout = LayoutFromProto(config.input_skeleton(), model_.layout);
+    if (!layout.ok()) return FromAbsl(layout.status());
+    stream->layout = *std::move(layout);
+  } else {
+    stream->layout = default_layout_;
+  }
+  auto stylizer = StreamStylizer::Create(model_, std::move(banks), std::move(weights), options);
+  if (!stylizer.ok()) return FromAbsl(stylizer.status());
+  stream->stylizer = *std::move(stylizer);
+  stream->frame_rate = model_.layout.frame_rate;
+  stream->lookahead = stream->stylizer->Lookahead();
+  stream->encoder = std::make_unique<FrameEncoder>(SkeletonOfLayout(stream->layout), stream->layout, stream->frame_rate);
+  return Status::OK;
+}
+
+Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1::StylizeResponse* response) {
+  const double arrival = Now();
+  if (frames.count() > options_.max_frames_per_message)
+    return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", frames.count(), " frames, at most ",
+                                                             options_.max_frames_per_message));
+  auto clip = ClipFromFrames(stream->layout, stream->frame_rate, frames);
+  if (!clip.ok()) return FromAbsl(clip.status());
+  if (clip->num_frames > options_.max_frames_per_message)
+    return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", clip->num_frames,
+                                                             " frames, at most ", options_.max_frames_per_message));
+  if (options_.max_stream_frames > 0 && stream->arrivals.count() + clip->num_frames > options_.max_stream_frames)
+    return Status(StatusCode::RESOURCE_EXHAUSTED,
+                  absl::StrCat("the stream is past its limit of ", options_.max_stream_frames, " frames"));
+  std::vector<StreamFrame> out;
+  if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) return FromAbsl(pushed);
+  stream->arrivals.Add(clip->num_frames, arrival);
+  if (absl::Status encoded = stream->encoder->Encode(out, response->mutable_frames()); !encoded.ok())
+    return FromAbsl(encoded);
+  return Status::OK;
+}
+
+Status StyleServiceImpl::ApplyControl(const v1::Control& control, Stream* stream) {
+  const double over = control.over_seconds();
+  if (!(over >= 0) || !std::isfinite(over)) return Invalid("control: over_seconds must be a finite number >= 0");
+  switch (control.change_case()) {
+    case v1::Control::kStrength:
+      return FromAbsl(stream->stylizer->SetStrength(control.strength(), over));
+    case v1::Control::kWeights: {
+      const auto& w = control.weights().weights();
+      return FromAbsl(stream->stylizer->SetWeights(std::vector<double>(w.begin(), w.end()), over));
+    }
+    case v1::Control::kTransitionToStyleId: {
+      std::shared_ptr<const StoredStyle> style = store_->Get(control.transition_to_style_id());
+      if (style == nullptr) return UnknownStyle(control.transition_to_style_id());
+      const int index = stream->stylizer->AddStyle(&style->bank);
+      stream->styles.push_back(std::move(style));
+      std::vector<double> weights(stream->styles.size(), 0.0);
+      weights[static_cast<std::size_t>(index)] = 1;
+      return FromAbsl(stream->stylizer->SetWeights(weights, over));
+    }
+    default:
+      return Invalid("control: no change given (strength, weights or transition_to_style_id)");
+  }
+}
+
+Status StyleServiceImpl::Send(grpc::ServerContext* context,
+                              grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer, Stream* stream,
+                              v1::StylizeResponse* response) {
+  if (response->frames_size() == 0) return Status::OK;
+  if (context->IsCancelled()) return Status(StatusCode::CANCELLED, "the client cancelled or its deadline passed");
+  const double now = Now();
+  if (metrics_ != nullptr) {
+    for (const v1::OutputFrame& frame : response->frames()) {
+      // The last input frame this output depends on: the one it shows plus the lookahead
+      // (never later than what has arrived); the tail depends on the half-close.
+      const long shown = std::lround(frame.source_time() * stream->frame_rate);
+      const double depends_on =
+          stream->flush_time > 0 ? stream->flush_time : stream->arrivals.At(shown + stream->lookahead);
+      metrics_->ObserveFrameLatency(std::max(0.0, now - depends_on));
+    }
+    metrics_->CountFrames(response->frames_size());
+  }
+  if (!writer->Write(*response)) return Status(StatusCode::CANCELLED, "the client went away");
+  return Status::OK;
+}
+
+}  // namespace motionstyle::server

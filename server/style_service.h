@@ -1,0 +1,88 @@
+// The motionstyle.v1.StyleService implementation on gRPC's synchronous API: each RPC runs
+// on a gRPC thread, each Stylize stream holds one thread for its lifetime and reads one
+// message at a time, so HTTP/2 flow control slows a client that sends faster than the
+// server stylises instead of requests piling up in memory. Parallelism comes from
+// concurrent streams, one core each.
+#pragma once
+
+#include <atomic>
+#include <cstddef>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "metrics.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/model.h"
+#include "motionstyle/v1/style_service.grpc.pb.h"
+#include "style_store.h"
+
+namespace motionstyle::server {
+
+// Limits and policy of the service (reported in ModelInfo.limits).
+struct ServiceOptions {
+  // Concurrent Stylize streams; one more is RESOURCE_EXHAUSTED. 64 is the load the issue
+  // sets (64 real-time streams on two cores); each stream costs one thread and a few MB.
+  int max_streams = 64;
+  // Frames in one Frames message (more: RESOURCE_EXHAUSTED), about 34 s at 30 frames/s;
+  // bounds the work and memory one message can ask for.
+  int max_frames_per_message = 1024;
+  // gRPC's receive limit for one message; the builder enforces it (RESOURCE_EXHAUSTED).
+  int max_message_bytes = 16 << 20;
+  // Frames per Stylize stream, 0 for unlimited (games stream endlessly; memory per stream
+  // is bounded by the stylizer, not by the stream's length).
+  long max_stream_frames = 0;
+  // Frames of a registered style at the model's rate: 2 minutes at 30 frames/s, ~15 MB of
+  // bank. The minimum is one patch (DefaultPatchFrames).
+  int max_style_frames = 3600;
+  // When not empty, every RPC of this service needs "authorization: Bearer <token>".
+  std::string auth_token;
+};
+
+class StyleServiceImpl final : public v1::StyleService::Service {
+ public:
+  // `model`, `store` and `metrics` must outlive the service.
+  StyleServiceImpl(const Model& model, StyleStore* store, Metrics* metrics, ServiceOptions options);
+
+  grpc::Status GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest* request,
+                            v1::ModelInfo* response) override;
+  grpc::Status RegisterStyle(grpc::ServerContext* context, const v1::RegisterStyleRequest* request,
+                             v1::StyleInfo* response) override;
+  grpc::Status ListStyles(grpc::ServerContext* context, const v1::ListStylesRequest* request,
+                          v1::ListStylesResponse* response) override;
+  grpc::Status GetStyle(grpc::ServerContext* context, const v1::GetStyleRequest* request,
+                        v1::StyleInfo* response) override;
+  grpc::Status DeleteStyle(grpc::ServerContext* context, const v1::DeleteStyleRequest* request,
+                           v1::DeleteStyleResponse* response) override;
+  grpc::Status Stylize(grpc::ServerContext* context,
+                       grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream) override;
+
+  int active_streams() const { return active_streams_.load(); }
+
+ private:
+  class RpcScope;
+  class StreamSlot;
+  struct Stream;
+
+  grpc::Status Authorize(const grpc::ServerContext& context) const;
+  grpc::Status DoRegisterStyle(const v1::RegisterStyleRequest& request, v1::StyleInfo* response);
+  grpc::Status DoStylize(grpc::ServerContext* context,
+                         grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream);
+  grpc::Status OpenStream(const v1::StylizeConfig& config, Stream* stream);
+  grpc::Status PushFrames(const v1::Frames& frames, Stream* stream, v1::StylizeResponse* response);
+  grpc::Status ApplyControl(const v1::Control& control, Stream* stream);
+  grpc::Status Send(grpc::ServerContext* context,
+                    grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer, Stream* stream,
+                    v1::StylizeResponse* response);
+
+  const Model& model_;
+  StyleStore* const store_;
+  Metrics* const metrics_;
+  const ServiceOptions options_;
+  const Bvh default_layout_;
+  const int lookahead_;
+  const int low_latency_lookahead_;
+  std::atomic<int> active_streams_{0};
+};
+
+}  // namespace motionstyle::server

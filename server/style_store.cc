@@ -1,0 +1,263 @@
+#include "style_store.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <system_error>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "metrics.h"
+#include "motionstyle/tensor_file.h"
+#include "logging.h"
+
+namespace motionstyle::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr char kExtension[] = ".safetensors";
+
+// FNV-1a, 64 bits, fed byte by byte with little-endian integers.
+class Fnv1a {
+ public:
+  void Add(std::uint64_t value) {
+    for (int i = 0; i < 8; ++i) {
+      hash_ ^= (value >> (8 * i)) & 0xff;
+      hash_ *= 0x100000001b3ull;
+    }
+  }
+  void Add(const std::string& text) {
+    Add(static_cast<std::uint64_t>(text.size()));
+    for (unsigned char c : text) {
+      hash_ ^= c;
+      hash_ *= 0x100000001b3ull;
+    }
+  }
+  // Quantised to 1e-6 so that values that went through text and back hash alike.
+  void AddQuantised(double v) { Add(static_cast<std::uint64_t>(std::llround(v * 1e6))); }
+  std::uint64_t value() const { return hash_; }
+
+ private:
+  std::uint64_t hash_ = 0xcbf29ce484222325ull;
+};
+
+StyleSummary SummaryOf(const StoredStyle& style) {
+  return {style.id, style.name, style.bank.clip_frames, style.bank.cadence, style.bank.MemoryBytes()};
+}
+
+}  // namespace
+
+std::string StyleIdOf(const std::string& model_id, const Clip& clip) {
+  Fnv1a h;
+  h.Add(model_id);
+  h.Add(static_cast<std::uint64_t>(clip.num_joints()));
+  h.Add(static_cast<std::uint64_t>(clip.num_frames));
+  for (std::size_t i = 0; i < clip.rotations.size(); ++i) {
+    // q and -q are one rotation: hash the one with w >= 0.
+    const Quat& q = clip.rotations[i];
+    const double sign = q.w() < 0 ? -1 : 1;
+    for (double v : {q.w(), q.x(), q.y(), q.z()}) h.AddQuantised(sign * v);
+    for (int axis = 0; axis < 3; ++axis) h.AddQuantised(clip.translations[i][axis]);
+  }
+  return absl::StrFormat("sty_%016x", h.value());
+}
+
+bool IsStyleId(const std::string& id) {
+  if (id.size() != 20 || id.compare(0, 4, "sty_") != 0) return false;
+  for (std::size_t i = 4; i < id.size(); ++i)
+    if (!std::isxdigit(static_cast<unsigned char>(id[i])) || std::isupper(static_cast<unsigned char>(id[i]))) return false;
+  return true;
+}
+
+StyleStore::StyleStore(const Model& model, std::string directory, std::size_t cache_bytes, Metrics* metrics)
+    : model_(model), directory_(std::move(directory)), cache_bytes_(cache_bytes), metrics_(metrics) {}
+
+absl::StatusOr<std::unique_ptr<StyleStore>> StyleStore::Open(const Model& model, std::string directory,
+                                                             std::size_t cache_bytes, Metrics* metrics) {
+  if (!directory.empty()) {
+    std::error_code ec;
+    fs::create_directories(directory, ec);
+    if (ec || !fs::is_directory(directory))
+      return absl::FailedPreconditionError(
+          absl::StrCat("style store '", directory, "' is not a usable directory: ", ec.message()));
+  }
+  std::unique_ptr<StyleStore> store(new StyleStore(model, std::move(directory), cache_bytes, metrics));
+  if (!store->directory_.empty()) store->Scan();
+  return store;
+}
+
+std::string StyleStore::PathOf(const std::string& id) const { return (fs::path(directory_) / (id + kExtension)).string(); }
+
+void StyleStore::Scan() {
+  std::error_code ec;
+  std::vector<fs::path> files;
+  for (const fs::directory_entry& entry : fs::directory_iterator(directory_, ec))
+    if (entry.is_regular_file()) files.push_back(entry.path());
+  std::sort(files.begin(), files.end());
+  for (const fs::path& path : files) {
+    const std::string file = path.filename().string(), stem = path.stem().string();
+    if (path.extension() != kExtension || !IsStyleId(stem)) {
+      // Leftover temporaries of an interrupted write end in ".tmp-<pid>".
+      LogEvent(spdlog::level::warn, "style store: skipping a file that is not <style id>.safetensors",
+               {Field("file", path.string())});
+      continue;
+    }
+    auto style = Load(path.string(), stem);
+    if (!style.ok()) {
+      LogEvent(spdlog::level::warn, "style store: skipping a file that does not read back",
+               {Field("file", path.string()), Field("error", std::string(style.status().message()))});
+      continue;
+    }
+    std::lock_guard<std::mutex> lock(mu_);
+    index_[stem] = SummaryOf(**style);
+    if (bytes_ + (*style)->bank.MemoryBytes() <= cache_bytes_) InsertLocked(*std::move(style));
+  }
+  LogEvent(spdlog::level::info, "style store opened",
+           {Field("directory", directory_), Field("styles", static_cast<double>(index_.size())),
+            Field("cached", static_cast<double>(cache_.size())), Field("cached_bytes", static_cast<double>(bytes_))});
+}
+
+absl::Status StyleStore::Save(const StoredStyle& style) const {
+  TensorFile file = StyleBankToTensorFile(style.bank);
+  file.metadata["style_id"] = style.id;
+  file.metadata["style_name"] = style.name;
+  return WriteTensorFile(file, PathOf(style.id));
+}
+
+absl::StatusOr<std::shared_ptr<const StoredStyle>> StyleStore::Load(const std::string& path,
+                                                                   const std::string& expected_id) const {
+  auto file = ReadTensorFile(path);
+  if (!file.ok()) return file.status();
+  auto bank = StyleBankFromTensorFile(*file, path);
+  if (!bank.ok()) return bank.status();
+  if (bank->model_id != model_.id)
+    return absl::FailedPreconditionError(
+        absl::StrCat("made with model ", bank->model_id, ", the server runs model ", model_.id));
+  auto id = file->metadata.find("style_id");
+  if (id == file->metadata.end() || id->second != expected_id)
+    return absl::DataLossError(absl::StrCat("its style_id metadata does not match the file name"));
+  auto style = std::make_shared<StoredStyle>();
+  style->id = expected_id;
+  if (auto name = file->metadata.find("style_name"); name != file->metadata.end()) style->name = name->second;
+  style->bank = *std::move(bank);
+  return std::shared_ptr<const StoredStyle>(std::move(style));
+}
+
+absl::StatusOr<std::shared_ptr<const StoredStyle>> StyleStore::Put(std::string id, std::string name, StyleBank bank) {
+  auto style = std::make_shared<StoredStyle>();
+  style->id = std::move(id);
+  style->name = std::move(name);
+  style->bank = std::move(bank);
+  // Written before it is listed: a style that is listed is on disk.
+  if (!directory_.empty()) {
+    if (absl::Status saved = Save(*style); !saved.ok())
+      return absl::InternalError(absl::StrCat("cannot store style ", style->id, ": ", saved.message()));
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  index_[style->id] = SummaryOf(*style);
+  InsertLocked(style);
+  return std::shared_ptr<const StoredStyle>(style);
+}
+
+std::shared_ptr<const StoredStyle> StyleStore::Get(const std::string& id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (auto it = cache_.find(id); it != cache_.end()) {
+      TouchLocked(it->second);
+      if (metrics_ != nullptr) metrics_->CacheHit();
+      return it->second.style;
+    }
+    if (metrics_ != nullptr) metrics_->CacheMiss();
+    if (directory_.empty() || index_.count(id) == 0) return nullptr;
+  }
+  // Loaded without the lock: other requests go on while the file is read.
+  auto style = Load(PathOf(id), id);
+  std::lock_guard<std::mutex> lock(mu_);
+  if (!style.ok()) {
+    LogEvent(spdlog::level::warn, "style store: dropping a style whose file no longer reads back",
+             {Field("style_id", id), Field("error", std::string(style.status().message()))});
+    index_.erase(id);
+    return nullptr;
+  }
+  if (index_.count(id) == 0) return nullptr;  // deleted meanwhile
+  if (auto it = cache_.find(id); it != cache_.end()) return it->second.style;  // loaded meanwhile
+  InsertLocked(*style);
+  return *style;
+}
+
+std::optional<StyleSummary> StyleStore::Describe(const std::string& id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = index_.find(id);
+  if (it == index_.end()) return std::nullopt;
+  return it->second;
+}
+
+std::vector<StyleSummary> StyleStore::List() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::vector<StyleSummary> out;
+  for (const auto& [id, summary] : index_) out.push_back(summary);
+  return out;
+}
+
+bool StyleStore::Delete(const std::string& id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (index_.erase(id) == 0) return false;
+  if (auto it = cache_.find(id); it != cache_.end()) {
+    bytes_ -= it->second.style->bank.MemoryBytes();
+    lru_.erase(it->second.lru);
+    cache_.erase(it);
+    PublishBytesLocked();
+  }
+  if (!directory_.empty()) {
+    std::error_code ec;
+    fs::remove(PathOf(id), ec);
+    if (ec) LogEvent(spdlog::level::warn, "style store: cannot remove a file", {Field("file", PathOf(id)), Field("error", ec.message())});
+  }
+  return true;
+}
+
+std::size_t StyleStore::cached_bytes() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return bytes_;
+}
+
+void StyleStore::InsertLocked(std::shared_ptr<const StoredStyle> style) {
+  const std::string id = style->id;
+  if (auto it = cache_.find(id); it != cache_.end()) {
+    bytes_ -= it->second.style->bank.MemoryBytes();
+    lru_.erase(it->second.lru);
+    cache_.erase(it);
+  }
+  bytes_ += style->bank.MemoryBytes();
+  lru_.push_front(id);
+  cache_[id] = CacheEntry{std::move(style), lru_.begin()};
+  EvictLocked();
+  PublishBytesLocked();
+}
+
+void StyleStore::TouchLocked(CacheEntry& entry) { lru_.splice(lru_.begin(), lru_, entry.lru); }
+
+void StyleStore::EvictLocked() {
+  // The most recent style stays even when it alone is over the budget: it is in use.
+  while (bytes_ > cache_bytes_ && lru_.size() > 1) {
+    const std::string id = lru_.back();
+    lru_.pop_back();
+    auto it = cache_.find(id);
+    bytes_ -= it->second.style->bank.MemoryBytes();
+    cache_.erase(it);
+    // Without a disk behind the cache an evicted style is gone.
+    if (directory_.empty()) index_.erase(id);
+    LogEvent(spdlog::level::debug, "style store: evicted", {Field("style_id", id)});
+  }
+}
+
+void StyleStore::PublishBytesLocked() const {
+  if (metrics_ != nullptr) metrics_->SetCacheBytes(bytes_, cache_.size());
+}
+
+}  // namespace motionstyle::server

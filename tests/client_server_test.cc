@@ -1,0 +1,310 @@
+// motionstyle::Client and the load test against real servers on 127.0.0.1 (ephemeral
+// ports), started in-process with motionstyle_service on the synthetic test model, so the
+// tests need no motion capture: every RPC through the client, whole-clip streams (paced and
+// not, with a transition and in another channel layout), errors with the server's codes,
+// the bearer token, and the re-register path against a replica that lacks the style.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "loadtest.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/client.h"
+#include "motionstyle/clip.h"
+#include "motionstyle/synthetic_motion.h"
+#include "server.h"
+#include "synthetic_model.h"
+
+namespace motionstyle {
+namespace {
+
+using grpc::health::v1::HealthCheckResponse;
+
+std::shared_ptr<const Model> SharedModel() {
+  static const auto model = std::make_shared<const Model>(testing::SyntheticModel());
+  return model;
+}
+
+std::unique_ptr<server::StyleServer> StartServer(const std::string& token = "") {
+  server::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.model = SharedModel();
+  config.service.auth_token = token;
+  auto started = server::StyleServer::Start(config);
+  EXPECT_TRUE(started.ok()) << started.status();
+  return started.ok() ? std::move(*started) : nullptr;
+}
+
+Bvh Walk(double cadence, int frames = 240, double turn_rate = 0) {
+  SyntheticWalk walk;
+  walk.frames = frames;
+  walk.cadence = cadence;
+  walk.turn_rate = turn_rate;
+  auto bvh = BvhFromClip(MakeSyntheticWalk(walk), testing::SyntheticBvhLayout());
+  EXPECT_TRUE(bvh.ok()) << bvh.status();
+  return *bvh;
+}
+
+std::unique_ptr<Client> ConnectTo(const std::string& target, const std::string& token = "") {
+  ClientOptions options;
+  options.deadline_seconds = 60;
+  options.bearer_token = token;
+  auto client = Client::Connect(target, options);
+  EXPECT_TRUE(client.ok());
+  return std::move(*client);
+}
+
+class ClientServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_a_ = StartServer();
+    server_b_ = StartServer();
+    ASSERT_TRUE(server_a_ && server_b_);
+    a_ = ConnectTo(server_a_->address());
+    b_ = ConnectTo(server_b_->address());
+  }
+  void TearDown() override {
+    if (server_a_) server_a_->Shutdown(absl::Seconds(1));
+    if (server_b_) server_b_->Shutdown(absl::Seconds(1));
+  }
+  std::unique_ptr<server::StyleServer> server_a_, server_b_;
+  std::unique_ptr<Client> a_, b_;
+};
+
+TEST_F(ClientServerTest, ModelInfoAndHealth) {
+  auto info = a_->ModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_DOUBLE_EQ(info->frame_rate(), 30);
+  EXPECT_EQ(info->channels_per_frame(), Walk(1.8, 30).num_channels());
+  EXPECT_GT(info->lookahead_frames(), 0);
+  EXPECT_LE(info->low_latency_lookahead_frames(), info->lookahead_frames());
+  auto health = a_->Health();
+  ASSERT_TRUE(health.ok()) << health.status();
+  EXPECT_EQ(*health, HealthCheckResponse::SERVING);
+}
+
+TEST_F(ClientServerTest, RegisterListGetDelete) {
+  const std::string text = FormatBvh(Walk(2.2));
+  auto style = a_->RegisterStyleText(text, "brisk");
+  ASSERT_TRUE(style.ok()) << style.status();
+  EXPECT_EQ(style->style_id().rfind("sty_", 0), 0u) << style->style_id();
+  EXPECT_EQ(style->name(), "brisk");
+  auto again = a_->RegisterStyleText(text, "brisk");
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->style_id(), style->style_id());  // content-addressed
+
+  auto list = a_->ListStyles();
+  ASSERT_TRUE(list.ok()) << list.status();
+  ASSERT_EQ(list->size(), 1u);
+  EXPECT_EQ((*list)[0].style_id(), style->style_id());
+  auto got = a_->GetStyle(style->style_id());
+  ASSERT_TRUE(got.ok()) << got.status();
+  EXPECT_EQ(got->frames(), style->frames());
+
+  auto deleted = a_->DeleteStyle(style->style_id());
+  ASSERT_TRUE(deleted.ok()) << deleted.status();
+  EXPECT_TRUE(*deleted);
+  // Deleted on purpose: the client forgot it, so no re-registration hides the deletion.
+  auto gone = a_->GetStyle(style->style_id());
+  ASSERT_FALSE(gone.ok());
+  EXPECT_EQ(gone.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_NE(gone.status().message().find(style->style_id()), std::string::npos) << gone.status();
+  auto deleted_twice = a_->DeleteStyle(style->style_id());
+  ASSERT_TRUE(deleted_twice.ok());
+  EXPECT_FALSE(*deleted_twice);
+}
+
+TEST_F(ClientServerTest, RegisterFileAndResolve) {
+  const std::string path = (std::filesystem::temp_directory_path() / "client_server_test_style.bvh").string();
+  ASSERT_TRUE(WriteBvhFile(Walk(2.0), path).ok());
+  auto id = a_->ResolveStyle(path);
+  ASSERT_TRUE(id.ok()) << id.status();
+  auto info = a_->GetStyle(*id);
+  ASSERT_TRUE(info.ok());
+  EXPECT_EQ(info->name(), "client_server_test_style");  // the file's stem
+  EXPECT_EQ(*a_->ResolveStyle(*id), *id);               // an id stays an id
+  auto bad = a_->RegisterStyleText("HIERARCHY\nROOT x\n", "broken");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument) << bad.status();
+  std::filesystem::remove(path);
+}
+
+TEST_F(ClientServerTest, StylizeClipReturnsTheWholeClipInTheInputLayout) {
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.3)), "fast");
+  ASSERT_TRUE(style.ok()) << style.status();
+  const Bvh source = Walk(1.5, 300);
+  auto result = a_->StylizeClip({{style->style_id(), 1}}, source);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const int n = result->output.num_frames();
+  EXPECT_GT(n, 200);
+  EXPECT_EQ(result->output.num_channels(), source.num_channels());
+  EXPECT_TRUE(result->output.motion.allFinite());
+  ASSERT_EQ(result->source_times.size(), static_cast<std::size_t>(n));
+  ASSERT_EQ(result->latency_ms.size(), static_cast<std::size_t>(n));
+  EXPECT_NEAR(result->source_times.back(), (source.num_frames() - 1) / 30.0, 0.5);
+  EXPECT_EQ(result->lookahead_frames, a_->ModelInfo()->lookahead_frames());
+  EXPECT_FALSE(result->retried);
+  // The output is a valid BVH of the input's hierarchy.
+  auto reparsed = ParseBvh(FormatBvh(result->output));
+  ASSERT_TRUE(reparsed.ok()) << reparsed.status();
+  EXPECT_TRUE(ClipFromBvh(*reparsed).ok());
+}
+
+TEST_F(ClientServerTest, StylizeClipRealtimeWithTransitionAndStrength) {
+  auto fast = a_->RegisterStyleText(FormatBvh(Walk(2.4)), "fast");
+  auto slow = a_->RegisterStyleText(FormatBvh(Walk(1.3)), "slow");
+  ASSERT_TRUE(fast.ok() && slow.ok());
+  StylizeClipOptions options;
+  options.realtime = true;  // 90 frames at 30 frames/s: 3 s
+  options.strength = 0.8;
+  options.transition_to = slow->style_id();
+  options.transition_at = 1;
+  options.transition_over = 1;
+  auto result = a_->StylizeClip({{fast->style_id(), 1}}, Walk(1.8, 90), options);
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_GT(result->output.num_frames(), 45);
+  EXPECT_TRUE(result->output.motion.allFinite());
+  // Paced: latency beyond the lookahead is processing time, far below a frame period x 10.
+  std::vector<double> latency = result->latency_ms;
+  std::sort(latency.begin(), latency.end());
+  EXPECT_LT(latency[latency.size() / 2], 300) << "median latency beyond the lookahead, ms";
+}
+
+TEST_F(ClientServerTest, BlendAndOtherChannelLayout) {
+  auto fast = a_->RegisterStyleText(FormatBvh(Walk(2.4)), "fast");
+  auto slow = a_->RegisterStyleText(FormatBvh(Walk(1.3)), "slow");
+  ASSERT_TRUE(fast.ok() && slow.ok());
+  // The same walk with XYZ rotation channels instead of ZXY: sent with its input_skeleton.
+  Bvh layout = testing::SyntheticBvhLayout();
+  for (BvhJoint& joint : layout.joints) {
+    for (Channel& c : joint.channels) {
+      if (c == Channel::kZrotation) c = Channel::kXrotation;
+      else if (c == Channel::kXrotation) c = Channel::kYrotation;
+      else if (c == Channel::kYrotation) c = Channel::kZrotation;
+    }
+  }
+  SyntheticWalk walk;
+  walk.frames = 200;
+  auto source = BvhFromClip(MakeSyntheticWalk(walk), layout);
+  ASSERT_TRUE(source.ok()) << source.status();
+  auto result = a_->StylizeClip({{fast->style_id(), 0.7}, {slow->style_id(), 0.3}}, *source);
+  ASSERT_TRUE(result.ok()) << result.status();
+  ASSERT_GT(result->output.num_frames(), 100);
+  EXPECT_EQ(result->output.joints[1].channels, source->joints[1].channels);
+  EXPECT_TRUE(result->output.motion.allFinite());
+}
+
+TEST_F(ClientServerTest, ErrorsCarryTheServersCodeAndMessage) {
+  auto unknown = a_->StylizeClip({{"sty_0000000000000000", 1}}, Walk(1.8, 60));
+  ASSERT_FALSE(unknown.ok());
+  EXPECT_EQ(unknown.status().code(), absl::StatusCode::kNotFound) << unknown.status();
+  EXPECT_NE(unknown.status().message().find("sty_0000000000000000"), std::string::npos) << unknown.status();
+
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok());
+  StylizeClipOptions options;
+  options.strength = 2;
+  auto bad = a_->StylizeClip({{style->style_id(), 1}}, Walk(1.8, 60), options);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument) << bad.status();
+}
+
+TEST_F(ClientServerTest, ReRegistersOnAReplicaThatLacksTheStyle) {
+  // The client registered the style on B; B then loses it (here: deleted behind the
+  // client's back, as a fresh replica or an emptied store would be).
+  auto style = b_->RegisterStyleText(FormatBvh(Walk(2.2)), "brisk");
+  ASSERT_TRUE(style.ok()) << style.status();
+  ASSERT_TRUE(*ConnectTo(server_b_->address())->DeleteStyle(style->style_id()));
+  auto result = b_->StylizeClip({{style->style_id(), 1}}, Walk(1.6, 120));
+  ASSERT_TRUE(result.ok()) << result.status();
+  EXPECT_TRUE(result->retried);
+  EXPECT_GT(result->output.num_frames(), 60);
+  EXPECT_TRUE(b_->GetStyle(style->style_id()).ok());  // it is there again
+
+  // GetStyle recovers the same way.
+  ASSERT_TRUE(*ConnectTo(server_b_->address())->DeleteStyle(style->style_id()));
+  auto info = b_->GetStyle(style->style_id());
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_EQ(info->name(), "brisk");
+
+  // A client that never registered it gets the NOT_FOUND.
+  auto stranger = ConnectTo(server_a_->address());
+  auto missing = stranger->StylizeClip({{style->style_id(), 1}}, Walk(1.6, 60));
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST_F(ClientServerTest, RoundRobinOverReplicasThatShareNothing) {
+  ClientOptions options;
+  options.load_balancing_policy = "round_robin";
+  options.deadline_seconds = 60;
+  const std::string target = "ipv4:" + server_a_->address() + "," + server_b_->address();
+  auto client = Client::Connect(target, options);
+  ASSERT_TRUE(client.ok());
+  auto style = (*client)->RegisterStyleText(FormatBvh(Walk(2.2)), "brisk");  // lands on one replica
+  ASSERT_TRUE(style.ok()) << style.status();
+  int retried = 0;
+  for (int i = 0; i < 4; ++i) {
+    auto result = (*client)->StylizeClip({{style->style_id(), 1}}, Walk(1.6, 60));
+    ASSERT_TRUE(result.ok()) << result.status();
+    retried += result->retried;
+  }
+  EXPECT_LE(retried, 1);  // the other replica learns the style once
+  EXPECT_TRUE(ConnectTo(server_a_->address())->GetStyle(style->style_id()).ok());
+  EXPECT_TRUE(ConnectTo(server_b_->address())->GetStyle(style->style_id()).ok());
+}
+
+TEST_F(ClientServerTest, StreamApiAndCancel) {
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok());
+  const Bvh source = Walk(1.8, 120);
+  auto stream = a_->OpenStream();
+  v1::StylizeConfig config;
+  config.add_styles()->set_style_id(style->style_id());
+  ASSERT_TRUE(stream->Start(config));
+  v1::StylizeResponse response;
+  ASSERT_TRUE(stream->Read(&response));
+  EXPECT_TRUE(response.has_started());
+  ASSERT_TRUE(stream->Write(source.motion.data(), 60, source.num_channels()));
+  ASSERT_TRUE(stream->SetStrength(0.5, 0.5));
+  stream->Cancel();
+  while (stream->Read(&response)) {
+  }
+  EXPECT_EQ(stream->Finish().code(), absl::StatusCode::kCancelled);
+}
+
+TEST(ClientAuth, BearerToken) {
+  auto server = StartServer("s3cret");
+  ASSERT_TRUE(server);
+  auto anonymous = ConnectTo(server->address())->ModelInfo();
+  ASSERT_FALSE(anonymous.ok());
+  EXPECT_EQ(anonymous.status().code(), absl::StatusCode::kUnauthenticated) << anonymous.status();
+  EXPECT_TRUE(ConnectTo(server->address(), "s3cret")->ModelInfo().ok());
+  server->Shutdown(absl::Seconds(1));
+}
+
+TEST_F(ClientServerTest, LoadTestReportsThroughputLatencyAndNoErrors) {
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok());
+  cli::LoadTestOptions options;
+  options.streams = 4;
+  options.duration_seconds = 2;
+  options.style_ids = {style->style_id()};
+  cli::LoadTestReport report = cli::RunLoadTest(*a_, Walk(1.7, 120), 30, options);
+  EXPECT_TRUE(report.errors.empty()) << cli::FormatReport(report);
+  EXPECT_GT(report.frames_received, 0);
+  EXPECT_GT(report.frames_per_second, 0);
+  EXPECT_EQ(report.lookahead_frames, a_->ModelInfo()->lookahead_frames());
+  EXPECT_GT(report.latency.count, 0);
+  EXPECT_LE(report.latency.p50_ms, report.latency.p99_ms);
+  const nlohmann::json j = cli::ReportToJson(report);
+  EXPECT_EQ(j["streams"], 4);
+  EXPECT_TRUE(j["latency_ms"].contains("p99"));
+  std::printf("%s", cli::FormatReport(report).c_str());
+}
+
+}  // namespace
+}  // namespace motionstyle

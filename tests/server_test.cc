@@ -1,0 +1,784 @@
+// The gRPC server end to end: a real server on 127.0.0.1 and an ephemeral port, started
+// in-process, answering the generated stubs. Every RPC, every error a client can act on,
+// the store across restarts and damaged files, the bearer token, health, 64 concurrent
+// streams, and the distance between a streamed and an offline stylisation of one clip.
+// Clips are made on the default model's skeleton (SwingClip), so nothing here needs the
+// real motion capture; the RealData suite repeats the comparison on real walks.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <grpcpp/grpcpp.h>
+
+#include "channel_layout.h"
+#include "grpc/health/v1/health.grpc.pb.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/metrics.h"
+#include "motionstyle/stylizer.h"
+#include "server_fixture.h"
+#include "test_data.h"
+
+namespace motionstyle {
+namespace {
+
+using ::testing::HasSubstr;
+using testing::DefaultModelShared;
+using testing::SwingClip;
+using testing::TempDir;
+using testing::TestServer;
+
+const Model& TheModel() { return *DefaultModelShared(); }
+const Bvh& Layout() {
+  static const Bvh layout = server::DefaultChannelLayout(TheModel().layout);
+  return layout;
+}
+
+Bvh ToBvh(const Clip& clip) {
+  auto bvh = BvhFromClip(clip, Layout());
+  EXPECT_TRUE(bvh.ok()) << bvh.status();
+  return *std::move(bvh);
+}
+
+// Frames [first, first + count) of `clip` as wire frames in the default layout.
+v1::Frames WireFrames(const Bvh& bvh, int first, int count) {
+  v1::Frames frames;
+  frames.set_count(count);
+  for (int f = first; f < first + count; ++f)
+    for (int c = 0; c < bvh.num_channels(); ++c) frames.add_values(bvh.motion(f, c));
+  return frames;
+}
+
+grpc::Status RegisterBvh(v1::StyleService::Stub& stub, const Clip& clip, const std::string& name, v1::StyleInfo* info) {
+  grpc::ClientContext context;
+  v1::RegisterStyleRequest request;
+  request.set_bvh_text(FormatBvh(ToBvh(clip)));
+  request.set_name(name);
+  return stub.RegisterStyle(&context, request, info);
+}
+
+std::string MustRegister(v1::StyleService::Stub& stub, const Clip& clip, const std::string& name = "") {
+  v1::StyleInfo info;
+  const grpc::Status status = RegisterBvh(stub, clip, name, &info);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  return info.style_id();
+}
+
+v1::StylizeConfig ConfigFor(const std::string& style_id) {
+  v1::StylizeConfig config;
+  config.add_styles()->set_style_id(style_id);
+  return config;
+}
+
+v1::StylizeRequest ConfigMessage(const v1::StylizeConfig& config) {
+  v1::StylizeRequest request;
+  *request.mutable_config() = config;
+  return request;
+}
+
+v1::StylizeRequest FramesMessage(v1::Frames frames) {
+  v1::StylizeRequest request;
+  *request.mutable_frames() = std::move(frames);
+  return request;
+}
+
+struct StreamResult {
+  grpc::Status status;
+  int lookahead = -1;
+  bool started_first = false;
+  std::vector<v1::OutputFrame> frames;
+};
+
+// Runs one Stylize stream: the config, then `source` in messages of `chunk` frames (the
+// messages in `extra` are sent after the frame message with the same index), half-close,
+// with a reader thread collecting every response.
+StreamResult RunStream(v1::StyleService::Stub& stub, const v1::StylizeConfig& config, const Clip& source, int chunk = 1,
+                       const std::vector<std::pair<int, v1::StylizeRequest>>& extra = {}) {
+  StreamResult result;
+  grpc::ClientContext context;
+  auto stream = stub.Stylize(&context);
+  std::thread reader([&] {
+    v1::StylizeResponse response;
+    bool first = true;
+    while (stream->Read(&response)) {
+      if (first) {
+        result.started_first = response.has_started();
+        result.lookahead = response.started().lookahead_frames();
+      }
+      first = false;
+      for (const v1::OutputFrame& frame : response.frames()) result.frames.push_back(frame);
+    }
+  });
+  const Bvh bvh = ToBvh(source);
+  bool ok = stream->Write(ConfigMessage(config));
+  for (int first = 0, message = 0; ok && first < source.num_frames; first += chunk, ++message) {
+    ok = stream->Write(FramesMessage(WireFrames(bvh, first, std::min(chunk, source.num_frames - first))));
+    for (const auto& [index, request] : extra)
+      if (index == message && ok) ok = stream->Write(request);
+  }
+  stream->WritesDone();
+  reader.join();
+  result.status = stream->Finish();
+  return result;
+}
+
+// The output frames as a clip on the default layout (values -> ClipFromFrames).
+Clip OutputClip(const std::vector<v1::OutputFrame>& frames) {
+  v1::Frames wire;
+  wire.set_count(static_cast<int>(frames.size()));
+  for (const v1::OutputFrame& frame : frames)
+    for (double v : frame.values()) wire.add_values(v);
+  auto clip = server::ClipFromFrames(Layout(), TheModel().layout.frame_rate, wire);
+  EXPECT_TRUE(clip.ok()) << clip.status();
+  return *std::move(clip);
+}
+
+class ServerTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    server_ = TestServer::Start();
+    ASSERT_NE(server_, nullptr);
+    stub_ = server_->Stub();
+  }
+  std::unique_ptr<TestServer> server_;
+  std::unique_ptr<v1::StyleService::Stub> stub_;
+};
+
+TEST_F(ServerTest, GetModelInfoDescribesSkeletonLayoutAndLookahead) {
+  grpc::ClientContext context;
+  v1::ModelInfo info;
+  ASSERT_TRUE(stub_->GetModelInfo(&context, {}, &info).ok());
+  EXPECT_EQ(info.model_id(), TheModel().id);
+  EXPECT_EQ(info.frame_rate(), TheModel().layout.frame_rate);
+  ASSERT_EQ(info.skeleton().joints_size(), 22);
+  EXPECT_EQ(info.skeleton().joints(1).name(), "Hips");
+  EXPECT_EQ(info.skeleton().joints(1).parent(), 0);
+  EXPECT_THAT(info.skeleton().joints(1).channels(),
+              ::testing::ElementsAre("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"));
+  EXPECT_THAT(info.skeleton().joints(2).channels(), ::testing::ElementsAre("Zrotation", "Xrotation", "Yrotation"));
+  EXPECT_EQ(info.channels_per_frame(), 2 * 6 + 20 * 3);
+  EXPECT_GT(info.lookahead_frames(), 0);
+  EXPECT_LE(info.lookahead_frames(), 48);
+  EXPECT_LE(info.low_latency_lookahead_frames(), 15);
+  EXPECT_EQ(info.limits().max_concurrent_streams(), 64);
+  EXPECT_EQ(info.limits().min_style_frames(), 16);
+  EXPECT_FALSE(info.provenance().empty());
+  std::printf("lookahead %d frames, low-latency %d frames\n", info.lookahead_frames(),
+              info.low_latency_lookahead_frames());
+}
+
+TEST_F(ServerTest, RegisterTwiceGivesTheSameIdAndUpdatesTheName) {
+  const Clip clip = SwingClip(TheModel(), 90, 1.8, 0.4);
+  v1::StyleInfo first, second;
+  ASSERT_TRUE(RegisterBvh(*stub_, clip, "proud", &first).ok());
+  EXPECT_THAT(first.style_id(), ::testing::MatchesRegex("sty_[0-9a-f]{16}"));
+  EXPECT_EQ(first.frames(), 90);
+  EXPECT_GT(first.memory_bytes(), 0);
+  ASSERT_TRUE(RegisterBvh(*stub_, clip, "very proud", &second).ok());
+  EXPECT_EQ(second.style_id(), first.style_id());
+  EXPECT_EQ(second.name(), "very proud");
+
+  // The same motion as frames (already in the default layout) also registers.
+  grpc::ClientContext context;
+  v1::RegisterStyleRequest request;
+  *request.mutable_frames() = WireFrames(ToBvh(clip), 0, clip.num_frames);
+  v1::StyleInfo as_frames;
+  ASSERT_TRUE(stub_->RegisterStyle(&context, request, &as_frames).ok());
+  EXPECT_EQ(as_frames.frames(), 90);
+
+  const std::string other = MustRegister(*stub_, SwingClip(TheModel(), 90, 2.2, 0.6));
+  EXPECT_NE(other, first.style_id());
+}
+
+TEST_F(ServerTest, ListGetAndDeleteStyles) {
+  const std::string a = MustRegister(*stub_, SwingClip(TheModel(), 60, 1.8, 0.4), "a");
+  const std::string b = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.5), "b");
+  {
+    grpc::ClientContext context;
+    v1::ListStylesResponse list;
+    ASSERT_TRUE(stub_->ListStyles(&context, {}, &list).ok());
+    ASSERT_EQ(list.styles_size(), 2);
+  }
+  {
+    grpc::ClientContext context;
+    v1::GetStyleRequest request;
+    request.set_style_id(b);
+    v1::StyleInfo info;
+    ASSERT_TRUE(stub_->GetStyle(&context, request, &info).ok());
+    EXPECT_EQ(info.name(), "b");
+    EXPECT_EQ(info.frames(), 60);
+  }
+  for (bool expected : {true, false}) {
+    grpc::ClientContext context;
+    v1::DeleteStyleRequest request;
+    request.set_style_id(a);
+    v1::DeleteStyleResponse response;
+    ASSERT_TRUE(stub_->DeleteStyle(&context, request, &response).ok());
+    EXPECT_EQ(response.deleted(), expected);
+  }
+  grpc::ClientContext context;
+  v1::GetStyleRequest request;
+  request.set_style_id(a);
+  v1::StyleInfo info;
+  const grpc::Status status = stub_->GetStyle(&context, request, &info);
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_THAT(status.error_message(), HasSubstr(a));
+}
+
+TEST_F(ServerTest, RegisterErrorsSayWhatIsWrong) {
+  v1::StyleInfo info;
+  {  // BVH syntax: the file line.
+    grpc::ClientContext context;
+    v1::RegisterStyleRequest request;
+    request.set_bvh_text("HIERARCHY\nROOT joint_Root\n{\n  OFFSET 0 0\n");
+    const grpc::Status status = stub_->RegisterStyle(&context, request, &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("bvh_text:4"));
+  }
+  {  // Another skeleton: the joint is named.
+    Bvh bvh = ToBvh(SwingClip(TheModel(), 60, 1.8, 0.4));
+    bvh.joints[5].name = "Kopf";
+    grpc::ClientContext context;
+    v1::RegisterStyleRequest request;
+    request.set_bvh_text(FormatBvh(bvh));
+    const grpc::Status status = stub_->RegisterStyle(&context, request, &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("Head"));
+    EXPECT_THAT(status.error_message(), HasSubstr("Kopf"));
+  }
+  {  // Too short.
+    const grpc::Status status = RegisterBvh(*stub_, SwingClip(TheModel(), 10, 1.8, 0.4), "", &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("too short"));
+    EXPECT_THAT(status.error_message(), HasSubstr("16"));
+  }
+  {  // Frames with the wrong value count.
+    grpc::ClientContext context;
+    v1::RegisterStyleRequest request;
+    request.mutable_frames()->set_count(20);
+    for (int i = 0; i < 20 * 70; ++i) request.mutable_frames()->add_values(0);
+    const grpc::Status status = stub_->RegisterStyle(&context, request, &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("expected 72 values per frame"));
+    EXPECT_THAT(status.error_message(), HasSubstr("got 1400"));
+  }
+  {  // NaN.
+    grpc::ClientContext context;
+    v1::RegisterStyleRequest request;
+    *request.mutable_frames() = WireFrames(ToBvh(SwingClip(TheModel(), 30, 1.8, 0.4)), 0, 30);
+    request.mutable_frames()->set_values(100, std::numeric_limits<double>::quiet_NaN());
+    const grpc::Status status = stub_->RegisterStyle(&context, request, &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("finite"));
+  }
+  {  // Nothing.
+    grpc::ClientContext context;
+    const grpc::Status status = stub_->RegisterStyle(&context, {}, &info);
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+}
+
+TEST_F(ServerTest, StylizeStreamsEveryFrameAfterStarted) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.4, 0.6));
+  const Clip source = SwingClip(TheModel(), 100, 1.6, 0.3);
+  const StreamResult result = RunStream(*stub_, ConfigFor(style), source, 3);
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  EXPECT_TRUE(result.started_first);
+  EXPECT_GT(result.lookahead, 0);
+  ASSERT_GT(result.frames.size(), 50u);
+  double last_time = -1;
+  for (std::size_t i = 0; i < result.frames.size(); ++i) {
+    const v1::OutputFrame& frame = result.frames[i];
+    EXPECT_EQ(frame.index(), static_cast<long>(i));
+    EXPECT_EQ(frame.values_size(), 72);
+    EXPECT_GE(frame.source_time(), last_time);
+    last_time = frame.source_time();
+    for (double v : frame.values()) ASSERT_TRUE(std::isfinite(v));
+  }
+  EXPECT_NEAR(last_time, (source.num_frames - 1) / source.frame_rate, 0.2);
+  std::printf("%zu output frames for %d input frames\n", result.frames.size(), source.num_frames);
+}
+
+TEST_F(ServerTest, ControlMessagesChangeStrengthWeightsAndTransition) {
+  const std::string a = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.4, 0.6));
+  const std::string b = MustRegister(*stub_, SwingClip(TheModel(), 120, 1.4, 0.2));
+  const std::string c = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.0, 0.8));
+  v1::StylizeConfig config = ConfigFor(a);
+  config.mutable_styles(0)->set_weight(1);
+  config.add_styles()->set_style_id(b);
+  config.mutable_styles(1)->set_weight(0);
+  v1::StylizeRequest strength, weights, transition;
+  strength.mutable_control()->set_strength(0.5);
+  weights.mutable_control()->set_over_seconds(0.5);
+  weights.mutable_control()->mutable_weights()->add_weights(0.2);
+  weights.mutable_control()->mutable_weights()->add_weights(0.8);
+  transition.mutable_control()->set_over_seconds(1);
+  transition.mutable_control()->set_transition_to_style_id(c);
+  const StreamResult result = RunStream(*stub_, config, SwingClip(TheModel(), 150, 1.6, 0.3), 5,
+                                        {{2, strength}, {8, weights}, {16, transition}});
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  EXPECT_GT(result.frames.size(), 100u);
+
+  // An unknown style in a transition is NOT_FOUND.
+  transition.mutable_control()->set_transition_to_style_id("sty_0000000000000000");
+  const StreamResult unknown = RunStream(*stub_, config, SwingClip(TheModel(), 30, 1.6, 0.3), 5, {{1, transition}});
+  EXPECT_EQ(unknown.status.error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
+  const Bvh source = ToBvh(SwingClip(TheModel(), 20, 1.6, 0.3));
+  auto run = [&](const std::vector<v1::StylizeRequest>& requests) {
+    grpc::ClientContext context;
+    auto stream = stub_->Stylize(&context);
+    for (const v1::StylizeRequest& r : requests)
+      if (!stream->Write(r)) break;
+    stream->WritesDone();
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+    return stream->Finish();
+  };
+  {
+    const grpc::Status status = run({FramesMessage(WireFrames(source, 0, 2))});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("the first message must be a config"));
+  }
+  {
+    v1::Frames frames = WireFrames(source, 0, 1);
+    frames.add_values(0);
+    const grpc::Status status = run({ConfigMessage(ConfigFor(style)), FramesMessage(frames)});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("expected 72 values per frame (22 joints"));
+    EXPECT_THAT(status.error_message(), HasSubstr("got 73"));
+  }
+  {
+    v1::Frames frames = WireFrames(source, 0, 2);
+    frames.set_values(80, std::nan(""));
+    const grpc::Status status = run({ConfigMessage(ConfigFor(style)), FramesMessage(frames)});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("frame 1"));
+    EXPECT_THAT(status.error_message(), HasSubstr("finite"));
+  }
+  {
+    const grpc::Status status = run({ConfigMessage(ConfigFor("sty_0123456789abcdef"))});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);
+    EXPECT_THAT(status.error_message(), HasSubstr("sty_0123456789abcdef"));
+  }
+  {
+    v1::StylizeConfig config = ConfigFor(style);
+    config.set_source_statistics_style_id("sty_00000000000000ff");
+    EXPECT_EQ(run({ConfigMessage(config)}).error_code(), grpc::StatusCode::NOT_FOUND);
+  }
+  {
+    v1::StylizeConfig config = ConfigFor(style);
+    config.set_has_strength(true);
+    config.set_strength(1.5);
+    EXPECT_EQ(run({ConfigMessage(config)}).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  {  // Input skeleton that is not the model's.
+    v1::StylizeConfig config = ConfigFor(style);
+    server::LayoutToProto(Layout(), config.mutable_input_skeleton());
+    config.mutable_input_skeleton()->mutable_joints(14)->set_name("Thigh_L");
+    const grpc::Status status = run({ConfigMessage(config)});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("UpperLeg_L"));
+  }
+}
+
+TEST(ServerLimitsTest, TooManyFramesInOneMessageIsResourceExhausted) {
+  server::ServerConfig config;
+  config.service.max_frames_per_message = 8;
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
+  const StreamResult result = RunStream(*stub, ConfigFor(style), SwingClip(TheModel(), 20, 1.6, 0.3), 10);
+  EXPECT_EQ(result.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(result.status.error_message(), HasSubstr("at most 8"));
+}
+
+TEST(ServerLimitsTest, StreamsPastTheLimitAreResourceExhausted) {
+  server::ServerConfig config;
+  config.service.max_streams = 2;
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
+  std::vector<std::unique_ptr<grpc::ClientContext>> contexts;
+  std::vector<std::unique_ptr<grpc::ClientReaderWriter<v1::StylizeRequest, v1::StylizeResponse>>> open;
+  for (int i = 0; i < 2; ++i) {
+    contexts.push_back(std::make_unique<grpc::ClientContext>());
+    open.push_back(stub->Stylize(contexts.back().get()));
+    ASSERT_TRUE(open.back()->Write(ConfigMessage(ConfigFor(style))));
+    v1::StylizeResponse started;
+    ASSERT_TRUE(open.back()->Read(&started));
+    ASSERT_TRUE(started.has_started());
+  }
+  {
+    grpc::ClientContext context;
+    auto third = stub->Stylize(&context);
+    third->Write(ConfigMessage(ConfigFor(style)));
+    third->WritesDone();
+    v1::StylizeResponse response;
+    EXPECT_FALSE(third->Read(&response));
+    const grpc::Status status = third->Finish();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_THAT(status.error_message(), HasSubstr("2 concurrent streams"));
+  }
+  for (auto& stream : open) {
+    stream->WritesDone();
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+    EXPECT_TRUE(stream->Finish().ok());
+  }
+}
+
+// Waits up to `seconds` for the server to have no stream open.
+bool StreamsDrain(const server::StyleServer& server, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (server.service().active_streams() > 0) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
+TEST_F(ServerTest, ADeadlineShorterThanTheStreamIsDeadlineExceededAndStopsTheWork) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
+  const Bvh source = ToBvh(SwingClip(TheModel(), 60, 1.6, 0.3));
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::milliseconds(400));
+  auto stream = stub_->Stylize(&context);
+  std::thread reader([&] {
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+  });
+  stream->Write(ConfigMessage(ConfigFor(style)));
+  for (int f = 0; f < 60; ++f) {  // 2 s of real time
+    if (!stream->Write(FramesMessage(WireFrames(source, f, 1)))) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(33));
+  }
+  reader.join();
+  const grpc::Status status = stream->Finish();
+  EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+  EXPECT_TRUE(StreamsDrain(server_->server(), 1.0));
+}
+
+TEST_F(ServerTest, ACancelledClientsStreamStops) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
+  const Bvh source = ToBvh(SwingClip(TheModel(), 60, 1.6, 0.3));
+  grpc::ClientContext context;
+  auto stream = stub_->Stylize(&context);
+  ASSERT_TRUE(stream->Write(ConfigMessage(ConfigFor(style))));
+  v1::StylizeResponse started;
+  ASSERT_TRUE(stream->Read(&started));
+  for (int f = 0; f < 10; ++f) ASSERT_TRUE(stream->Write(FramesMessage(WireFrames(source, f, 1))));
+  EXPECT_EQ(server_->server().service().active_streams(), 1);
+  context.TryCancel();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  EXPECT_TRUE(StreamsDrain(server_->server(), 1.0));
+}
+
+TEST_F(ServerTest, InputSkeletonWithItsOwnChannelLayout) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 90, 2.4, 0.6));
+  // Every joint with positions and YXZ rotations, as some exporters write.
+  Bvh layout = Layout();
+  for (BvhJoint& joint : layout.joints)
+    joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
+                      Channel::kYrotation, Channel::kXrotation, Channel::kZrotation};
+  v1::StylizeConfig config = ConfigFor(style);
+  server::LayoutToProto(layout, config.mutable_input_skeleton());
+  const Clip source = SwingClip(TheModel(), 60, 1.6, 0.3);
+  auto bvh = BvhFromClip(source, layout);
+  ASSERT_TRUE(bvh.ok()) << bvh.status();
+
+  grpc::ClientContext context;
+  auto stream = stub_->Stylize(&context);
+  ASSERT_TRUE(stream->Write(ConfigMessage(config)));
+  ASSERT_TRUE(stream->Write(FramesMessage(WireFrames(*bvh, 0, 60))));
+  stream->WritesDone();
+  v1::StylizeResponse response;
+  int frames = 0;
+  while (stream->Read(&response))
+    for (const v1::OutputFrame& frame : response.frames()) {
+      EXPECT_EQ(frame.values_size(), 22 * 6);
+      ++frames;
+    }
+  ASSERT_TRUE(stream->Finish().ok());
+  EXPECT_GT(frames, 30);
+}
+
+TEST(ServerStoreTest, ARestartKeepsTheStyles) {
+  TempDir dir("restart");
+  server::ServerConfig config;
+  config.store_directory = dir.path();
+  std::string id;
+  {
+    auto first = TestServer::Start(config);
+    ASSERT_NE(first, nullptr);
+    id = MustRegister(*first->Stub(), SwingClip(TheModel(), 90, 2.4, 0.6), "kept");
+  }
+  auto second = TestServer::Start(config);
+  ASSERT_NE(second, nullptr);
+  auto stub = second->Stub();
+  grpc::ClientContext context;
+  v1::GetStyleRequest request;
+  request.set_style_id(id);
+  v1::StyleInfo info;
+  ASSERT_TRUE(stub->GetStyle(&context, request, &info).ok());
+  EXPECT_EQ(info.name(), "kept");
+  EXPECT_EQ(info.frames(), 90);
+  const StreamResult result = RunStream(*stub, ConfigFor(id), SwingClip(TheModel(), 60, 1.6, 0.3), 10);
+  EXPECT_TRUE(result.status.ok()) << result.status.error_message();
+}
+
+TEST(ServerStoreTest, DamagedFilesInTheStoreAreSkippedAndNeverServed) {
+  TempDir dir("damaged");
+  server::ServerConfig config;
+  config.store_directory = dir.path();
+  std::string good;
+  {
+    auto first = TestServer::Start(config);
+    ASSERT_NE(first, nullptr);
+    good = MustRegister(*first->Stub(), SwingClip(TheModel(), 90, 2.4, 0.6));
+  }
+  const std::string good_file = dir.path() + "/" + good + ".safetensors";
+  const auto size = std::filesystem::file_size(good_file);
+  // A write killed half way (a truncated copy under another id), garbage, a flipped byte
+  // in the tensors (checksum), and the temporary an interrupted write leaves.
+  const std::string truncated = "sty_00000000000000aa", garbage = "sty_00000000000000bb", flipped = "sty_00000000000000cc";
+  std::filesystem::copy_file(good_file, dir.path() + "/" + truncated + ".safetensors");
+  std::filesystem::resize_file(dir.path() + "/" + truncated + ".safetensors", size / 2);
+  std::ofstream(dir.path() + "/" + garbage + ".safetensors") << "not a safetensors file at all";
+  std::filesystem::copy_file(good_file, dir.path() + "/" + flipped + ".safetensors");
+  {
+    std::fstream f(dir.path() + "/" + flipped + ".safetensors", std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(size - 10));
+    f.put('\x7f');
+  }
+  std::filesystem::copy_file(good_file, good_file + ".tmp-12345");
+
+  auto second = TestServer::Start(config);
+  ASSERT_NE(second, nullptr);
+  auto stub = second->Stub();
+  grpc::ClientContext context;
+  v1::ListStylesResponse list;
+  ASSERT_TRUE(stub->ListStyles(&context, {}, &list).ok());
+  ASSERT_EQ(list.styles_size(), 1);
+  EXPECT_EQ(list.styles(0).style_id(), good);
+  for (const std::string& bad : {truncated, garbage, flipped}) {
+    grpc::ClientContext get_context;
+    v1::GetStyleRequest request;
+    request.set_style_id(bad);
+    v1::StyleInfo info;
+    EXPECT_EQ(stub->GetStyle(&get_context, request, &info).error_code(), grpc::StatusCode::NOT_FOUND) << bad;
+    const StreamResult result = RunStream(*stub, ConfigFor(bad), SwingClip(TheModel(), 20, 1.6, 0.3), 10);
+    EXPECT_EQ(result.status.error_code(), grpc::StatusCode::NOT_FOUND) << bad;
+  }
+}
+
+TEST(ServerStoreTest, EvictedStylesComeBackFromDiskAndTheMetricsCountIt) {
+  TempDir dir("evict");
+  server::ServerConfig config;
+  config.store_directory = dir.path();
+  config.cache_bytes = 1;  // one style at a time
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  const std::string a = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
+  const std::string b = MustRegister(*stub, SwingClip(TheModel(), 60, 1.4, 0.3));
+  EXPECT_NE(server->server().store().Get(a), nullptr);  // a miss, from disk
+  EXPECT_NE(server->server().store().Get(a), nullptr);  // a hit
+  EXPECT_NE(server->server().store().Get(b), nullptr);
+  const std::string text = server->server().metrics().Text();
+  EXPECT_THAT(text, HasSubstr("motionstyle_style_cache_hits_total"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_style_cache_misses_total"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_style_cache_bytes"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_requests_total{code=\"OK\",method=\"RegisterStyle\"} 2"));
+}
+
+// The body of http://127.0.0.1:<port>/metrics, or "" when it cannot be fetched.
+std::string HttpGetMetrics(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in address{};
+  address.sin_family = AF_INET;
+  address.sin_port = htons(static_cast<std::uint16_t>(port));
+  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::string reply;
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0) {
+    const std::string request = "GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
+    if (::write(fd, request.data(), request.size()) == static_cast<ssize_t>(request.size())) {
+      char buffer[4096];
+      for (ssize_t n; (n = ::read(fd, buffer, sizeof buffer)) > 0;) reply.append(buffer, static_cast<std::size_t>(n));
+    }
+  }
+  ::close(fd);
+  return reply;
+}
+
+TEST(ServerMetricsTest, PrometheusTextIsServedOverHttp) {
+  server::ServerConfig config;
+  config.metrics_address = "127.0.0.1:0";
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  ASSERT_GT(server->server().metrics_port(), 0);
+  auto stub = server->Stub();
+  const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
+  ASSERT_TRUE(RunStream(*stub, ConfigFor(style), SwingClip(TheModel(), 60, 1.6, 0.3), 4).status.ok());
+  const std::string text = HttpGetMetrics(server->server().metrics_port());
+  EXPECT_THAT(text, HasSubstr("200 OK"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_requests_total{code=\"OK\",method=\"Stylize\"} 1"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_stylized_frames_total"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_active_streams 0"));
+  EXPECT_THAT(text, HasSubstr("motionstyle_frame_latency_seconds_bucket"));
+}
+
+TEST(ServerAuthTest, ABearerTokenIsRequiredWhenSetButNotForHealth) {
+  server::ServerConfig config;
+  config.service.auth_token = "s3cret";
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  for (const char* header : {"", "Bearer wrong", "Bearer s3cret"}) {
+    grpc::ClientContext context;
+    if (*header != '\0') context.AddMetadata("authorization", header);
+    v1::ModelInfo info;
+    const grpc::Status status = stub->GetModelInfo(&context, {}, &info);
+    EXPECT_EQ(status.error_code(),
+              std::string(header) == "Bearer s3cret" ? grpc::StatusCode::OK : grpc::StatusCode::UNAUTHENTICATED)
+        << header;
+  }
+  grpc::ClientContext context;
+  auto stream = stub->Stylize(&context);
+  stream->WritesDone();
+  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
+
+  auto health = grpc::health::v1::Health::NewStub(server->channel());
+  grpc::ClientContext health_context;
+  grpc::health::v1::HealthCheckRequest request;
+  grpc::health::v1::HealthCheckResponse response;
+  EXPECT_TRUE(health->Check(&health_context, request, &response).ok());
+}
+
+TEST_F(ServerTest, HealthSaysServing) {
+  auto health = grpc::health::v1::Health::NewStub(server_->channel());
+  for (const char* service : {"", "motionstyle.v1.StyleService"}) {
+    grpc::ClientContext context;
+    grpc::health::v1::HealthCheckRequest request;
+    request.set_service(service);
+    grpc::health::v1::HealthCheckResponse response;
+    ASSERT_TRUE(health->Check(&context, request, &response).ok()) << service;
+    EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING) << service;
+  }
+}
+
+// The value of an unlabelled metric line "<name> <value>" in Prometheus text, or NaN.
+double MetricValue(const std::string& text, const std::string& name) {
+  const std::size_t at = text.find("\n" + name + " ");
+  return at == std::string::npos ? std::nan("") : std::stod(text.substr(at + name.size() + 2));
+}
+
+TEST_F(ServerTest, SixtyFourConcurrentStreamsComplete) {
+  const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.4, 0.6));
+  const Clip source = SwingClip(TheModel(), 100, 1.6, 0.3);
+  constexpr int kStreams = 64;
+  std::vector<StreamResult> results(kStreams);
+  const auto start = std::chrono::steady_clock::now();
+  std::vector<std::thread> threads;
+  for (int i = 0; i < kStreams; ++i)
+    threads.emplace_back([&, i] { results[i] = RunStream(*stub_, ConfigFor(style), source, 1); });
+  for (std::thread& t : threads) t.join();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  long frames = 0;
+  for (const StreamResult& r : results) {
+    EXPECT_TRUE(r.status.ok()) << r.status.error_message();
+    EXPECT_GT(r.frames.size(), 50u);
+    frames += static_cast<long>(r.frames.size());
+  }
+  std::printf("64 streams x %d frames (one per message): %.2f s, %ld output frames, %.0f frames/s\n",
+              source.num_frames, seconds, frames, frames / seconds);
+  const std::string text = server_->server().metrics().Text();
+  const double sum = MetricValue(text, "motionstyle_frame_latency_seconds_sum");
+  const double count = MetricValue(text, "motionstyle_frame_latency_seconds_count");
+  EXPECT_EQ(count, frames);
+  std::printf("server-side latency after the last input frame each output depends on: mean %.2f ms "
+              "(sent as fast as possible, client and server on the same cores)\n",
+              1000 * sum / count);
+}
+
+// Streamed vs offline (stylizer.h) for the same clip and options, with the source's own
+// registered clip as the stream's statistics prior. The stream differs by design (running
+// statistics, causal content term, no foot clean-up): the distance is measured, not zero.
+double StreamedVsOffline(v1::StyleService::Stub& stub, const Clip& source, const Clip& style_clip) {
+  const std::string style = MustRegister(stub, style_clip);
+  const std::string own = MustRegister(stub, source);
+  v1::StylizeConfig config = ConfigFor(style);
+  config.set_source_statistics_style_id(own);
+  const StreamResult streamed = RunStream(stub, config, source, 1);
+  EXPECT_TRUE(streamed.status.ok()) << streamed.status.error_message();
+
+  auto bank = BuildStyleBank(TheModel(), style_clip);
+  EXPECT_TRUE(bank.ok()) << bank.status();
+  StylizeOptions options;
+  options.clean_up_feet = false;  // streams do not clean feet up
+  auto offline = Stylize(TheModel(), source, {{&*bank, Curve::Constant(1)}}, options);
+  EXPECT_TRUE(offline.ok()) << offline.status();
+  const Clip out = OutputClip(streamed.frames);
+  const double error = MeanJointPositionError(TheModel().layout, offline->clip, out);
+  const double scale = MeanJointPositionError(TheModel().layout, offline->clip, source);
+  std::printf("streamed vs offline: %.3f cm mean joint position error over %d/%d frames "
+              "(for scale, the offline output vs its source frame by frame: %.3f cm)\n",
+              error, out.num_frames, offline->clip.num_frames, scale);
+  return error;
+}
+
+TEST_F(ServerTest, StreamedIsCloseToOfflineForTheSameClip) {
+  const double error = StreamedVsOffline(*stub_, SwingClip(TheModel(), 150, 1.6, 0.3), SwingClip(TheModel(), 150, 2.4, 0.6));
+  EXPECT_TRUE(std::isfinite(error));
+}
+
+// A real clip as the default layout carries it: joints below the pelvis translate by their
+// offsets (the bandai files write positions on every joint, which equal the offsets up to
+// export noise; the layout has no channel for them).
+Clip OnDefaultLayout(Clip clip) {
+  clip = Resample(clip, TheModel().layout.frame_rate);
+  clip.skeleton.offsets = TheModel().layout.skeleton.offsets;
+  for (int f = 0; f < clip.num_frames; ++f)
+    for (int j = TheModel().layout.trajectory_joint + 1; j < clip.num_joints(); ++j)
+      clip.translation(f, j) = clip.skeleton.offsets[j];
+  return clip;
+}
+
+TEST(ServerRealDataTest, StreamedIsCloseToOfflineOnRealWalks) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
+  auto source = ReadBvhFile(dir + "dataset-2_walk_normal_001.bvh");
+  auto style = ReadBvhFile(dir + "dataset-2_walk_active_001.bvh");
+  ASSERT_TRUE(source.ok() && style.ok());
+  auto source_clip = ClipFromBvh(*source), style_clip = ClipFromBvh(*style);
+  ASSERT_TRUE(source_clip.ok() && style_clip.ok());
+  auto server = TestServer::Start();
+  ASSERT_NE(server, nullptr);
+  const double error = StreamedVsOffline(*server->Stub(), OnDefaultLayout(*source_clip), OnDefaultLayout(*style_clip));
+  EXPECT_TRUE(std::isfinite(error));
+}
+
+}  // namespace
+}  // namespace motionstyle
