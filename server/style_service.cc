@@ -403,8 +403,13 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   std::vector<StreamFrame> out;
   if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) return FromAbsl(pushed);
   stream->arrivals.Add(clip->num_frames, arrival);
+  const int before = response->frames_size();
   if (absl::Status encoded = stream->encoder->Encode(out, response->mutable_frames()); !encoded.ok())
     return FromAbsl(encoded);
+  // This message's last frame released them (the stream decides after each frame, so with one
+  // frame per message this is exact).
+  for (int i = before; i < response->frames_size(); ++i)
+    response->mutable_frames(i)->set_released_by_frame(stream->arrivals.count() - 1);
   return Status::OK;
 }
 
@@ -440,11 +445,9 @@ Status StyleServiceImpl::Send(grpc::ServerContext* context,
   const double now = Now();
   if (metrics_ != nullptr) {
     for (const v1::OutputFrame& frame : response->frames()) {
-      // The last input frame this output depends on: the one it shows plus the lookahead
-      // (never later than what has arrived); the tail depends on the half-close.
-      const long shown = std::lround(frame.source_time() * stream->frame_rate);
-      const double depends_on =
-          stream->flush_time > 0 ? stream->flush_time : stream->arrivals.At(shown + stream->lookahead);
+      // From the arrival of the input frame that released this output (the half-close for the tail).
+      const double depends_on = frame.released_by_frame() < 0 ? stream->flush_time
+                                                               : stream->arrivals.At(frame.released_by_frame());
       metrics_->ObserveFrameLatency(std::max(0.0, now - depends_on));
     }
     metrics_->CountFrames(response->frames_size());

@@ -114,10 +114,11 @@ void RunStream(Client& client, const Bvh& clip, double frame_rate, const LoadTes
       if (response.has_started()) lookahead = response.started().lookahead_frames();
       std::int64_t last_depends = -1;
       for (const v1::OutputFrame& frame : response.frames()) {
-        const std::int64_t depends =
-            static_cast<std::int64_t>(std::ceil(frame.source_time() * frame_rate - 1e-6)) + std::max(0, lookahead.load());
+        // The input frame whose arrival released this output (the server says which). The
+        // tail a half-close releases is not a live frame's latency and is not timed.
+        const std::int64_t depends = frame.released_by_frame();
         Clock::time_point t;
-        if (send_times.Get(depends, &t)) {
+        if (depends >= 0 && send_times.Get(depends, &t)) {
           tally->latency_ms.push_back(std::chrono::duration<double, std::milli>(now - t).count());
         }
         last_depends = std::max(last_depends, depends);

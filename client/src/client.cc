@@ -405,7 +405,8 @@ absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& c
       out_values.insert(out_values.end(), frame.values().begin(), frame.values().end());
       result.source_times.push_back(frame.source_time());
       const int available = sent.load(std::memory_order_acquire);
-      int depends = static_cast<int>(std::ceil(frame.source_time() * frame_rate - 1e-6)) + result.lookahead_frames;
+      // The input frame that released this output (the half-close: the last one sent).
+      int depends = frame.released_by_frame() >= 0 ? static_cast<int>(frame.released_by_frame()) : available - 1;
       depends = std::clamp(depends, 0, std::max(0, std::min(num_frames, available) - 1));
       result.latency_ms.push_back(available > 0 ? Milliseconds(now - sent_at[depends]) : 0);
     }
