@@ -103,17 +103,6 @@ absl::StatusOr<Bvh> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureL
   return bvh;
 }
 
-Skeleton SkeletonOfLayout(const Bvh& layout) {
-  Skeleton skeleton;
-  for (const BvhJoint& joint : layout.joints) {
-    skeleton.names.push_back(joint.name);
-    skeleton.parents.push_back(joint.parent);
-    skeleton.offsets.push_back(joint.offset);
-    skeleton.has_end_site.push_back(joint.has_end_site);
-    skeleton.end_sites.push_back(joint.has_end_site ? joint.end_site_offset : Vec3::Zero());
-  }
-  return skeleton;
-}
 
 int ChannelsPerFrame(const Bvh& layout) {
   int n = 0;

@@ -34,9 +34,6 @@ void LayoutToProto(const Bvh& layout, v1::Skeleton* out);
 // given (3 values) and the model's otherwise. INVALID_ARGUMENT naming the joint.
 absl::StatusOr<Bvh> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model);
 
-// The skeleton a layout describes (names, parents, offsets, end sites).
-Skeleton SkeletonOfLayout(const Bvh& layout);
-
 // Values per frame in `layout`.
 int ChannelsPerFrame(const Bvh& layout);
 

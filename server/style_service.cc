@@ -383,7 +383,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
-  stream->encoder = std::make_unique<FrameEncoder>(SkeletonOfLayout(stream->layout), stream->layout, stream->frame_rate);
+  stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout, stream->frame_rate);
   return Status::OK;
 }
 

@@ -153,17 +153,6 @@ absl::Status CheckMotion(const Bvh& bvh) {
   return absl::OkStatus();
 }
 
-Skeleton SkeletonFromBvh(const Bvh& bvh) {
-  Skeleton skeleton;
-  for (const BvhJoint& joint : bvh.joints) {
-    skeleton.names.push_back(joint.name);
-    skeleton.parents.push_back(joint.parent);
-    skeleton.offsets.push_back(joint.offset);
-    skeleton.has_end_site.push_back(joint.has_end_site);
-    skeleton.end_sites.push_back(joint.has_end_site ? joint.end_site_offset : Vec3::Zero());
-  }
-  return skeleton;
-}
 
 // A Clip that other code built by hand may be inconsistent; BvhFromClip indexes by these sizes.
 absl::Status CheckClip(const Clip& clip) {
@@ -413,6 +402,18 @@ Clip Resample(const Clip& clip, double frame_rate) {
     }
   }
   return out;
+}
+
+Skeleton SkeletonFromBvh(const Bvh& bvh) {
+  Skeleton skeleton;
+  for (const BvhJoint& joint : bvh.joints) {
+    skeleton.names.push_back(joint.name);
+    skeleton.parents.push_back(joint.parent);
+    skeleton.offsets.push_back(joint.offset);
+    skeleton.has_end_site.push_back(joint.has_end_site);
+    skeleton.end_sites.push_back(joint.has_end_site ? joint.end_site_offset : Vec3::Zero());
+  }
+  return skeleton;
 }
 
 }  // namespace motionstyle

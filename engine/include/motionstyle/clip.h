@@ -35,6 +35,9 @@ struct Clip {
 // A clip with `frames` frames of the rest pose (identity rotations, offsets as translations).
 Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate);
 
+// The skeleton a BVH hierarchy describes (names, parents, offsets, End Sites).
+Skeleton SkeletonFromBvh(const Bvh& bvh);
+
 // Rotations and translations from a parsed BVH. A joint's rotation is the product of its
 // rotation channels in file order; its translation is its position channels where it has them
 // (BVH exporters write absolute local positions there) and its offset otherwise. Errors
