@@ -337,6 +337,7 @@ Status StyleServiceImpl::DoStylize(grpc::ServerContext* context,
   response.Clear();
   if (absl::Status encoded = stream.encoder->Encode(tail, response.mutable_frames()); !encoded.ok())
     return FromAbsl(encoded);
+  for (v1::OutputFrame& frame : *response.mutable_frames()) frame.set_released_by_frame(-1);
   return Send(context, writer, &stream, &response);
 }
 

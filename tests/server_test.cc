@@ -308,6 +308,13 @@ TEST_F(ServerTest, StylizeStreamsEveryFrameAfterStarted) {
     EXPECT_GE(frame.source_time(), last_time);
     last_time = frame.source_time();
     for (double v : frame.values()) ASSERT_TRUE(std::isfinite(v));
+    // Released by an input frame at or after the one it shows and within the lookahead (3
+    // frames per message here, so up to 2 more), or by the half-close (-1).
+    if (frame.released_by_frame() >= 0) {
+      const long shown = static_cast<long>(std::floor(frame.source_time() * source.frame_rate + 1e-6));
+      EXPECT_GE(frame.released_by_frame(), shown) << i;
+      EXPECT_LE(frame.released_by_frame(), shown + result.lookahead + 2) << i;
+    }
   }
   EXPECT_NEAR(last_time, (source.num_frames - 1) / source.frame_rate, 0.2);
   std::printf("%zu output frames for %d input frames\n", result.frames.size(), source.num_frames);
