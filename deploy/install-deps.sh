@@ -7,7 +7,7 @@
 set -euo pipefail
 
 build_packages=(
-  build-essential cmake pkg-config git
+  build-essential cmake pkg-config git openssl
   libeigen3-dev            # linear algebra for the engine
   nlohmann-json3-dev       # JSON header of the model file (safetensors layout)
   libcli11-dev             # command lines with --help

@@ -684,6 +684,40 @@ TEST(ServerAuthTest, ABearerTokenIsRequiredWhenSetButNotForHealth) {
   EXPECT_TRUE(health->Check(&health_context, request, &response).ok());
 }
 
+// TLS with a certificate made for the test: a TLS client with it as the root is served, a
+// plaintext client is not.
+TEST(ServerTlsTest, ServesOverTlsWithTheGivenCertificate) {
+  TempDir dir("tls");
+  const std::string cert = dir.path() + "/cert.pem", key = dir.path() + "/key.pem";
+  const std::string make = "openssl req -x509 -newkey rsa:2048 -nodes -days 1 -subj /CN=localhost -keyout " + key +
+                           " -out " + cert + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(make.c_str()), 0) << "needs the openssl command (deploy/install-deps.sh installs it)";
+  server::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.model = DefaultModelShared();
+  config.tls_cert_file = cert;
+  config.tls_key_file = key;
+  auto started = server::StyleServer::Start(config);
+  ASSERT_TRUE(started.ok()) << started.status();
+  std::unique_ptr<server::StyleServer> tls_server = *std::move(started);
+  const std::string target = "127.0.0.1:" + std::to_string(tls_server->port());
+  std::ifstream in(cert);
+  grpc::SslCredentialsOptions ssl;
+  ssl.pem_root_certs.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  grpc::ChannelArguments args;
+  args.SetSslTargetNameOverride("localhost");  // the certificate's name
+  auto secure = v1::StyleService::NewStub(grpc::CreateCustomChannel(target, grpc::SslCredentials(ssl), args));
+  auto plain = v1::StyleService::NewStub(grpc::CreateChannel(target, grpc::InsecureChannelCredentials()));
+  for (bool use_tls : {true, false}) {
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(use_tls ? 10 : 2));
+    v1::ModelInfo info;
+    const grpc::Status status = (use_tls ? secure : plain)->GetModelInfo(&context, {}, &info);
+    EXPECT_EQ(status.ok(), use_tls) << (use_tls ? "TLS" : "plaintext") << ": " << status.error_message();
+  }
+  tls_server->Shutdown(absl::ZeroDuration());
+}
+
 TEST_F(ServerTest, HealthSaysServing) {
   auto health = grpc::health::v1::Health::NewStub(server_->channel());
   for (const char* service : {"", "motionstyle.v1.StyleService"}) {
