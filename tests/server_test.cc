@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -21,6 +22,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <grpcpp/grpcpp.h>
@@ -29,8 +31,10 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/metrics.h"
+#include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "server_fixture.h"
+#include "style_store.h"
 #include "test_data.h"
 
 namespace motionstyle {
@@ -554,6 +558,41 @@ TEST(ServerStoreTest, ARestartKeepsTheStyles) {
   EXPECT_EQ(info.frames(), 90);
   const StreamResult result = RunStream(*stub, ConfigFor(id), SwingClip(TheModel(), 60, 1.6, 0.3), 10);
   EXPECT_TRUE(result.status.ok()) << result.status.error_message();
+}
+
+// A process killed (SIGKILL) while it writes styles leaves a store that opens: every style it
+// lists reads back whole, and whatever was half written is never served.
+TEST(ServerStoreTest, AWriterKilledMidWriteLeavesTheStoreReadable) {
+  TempDir dir("killed");
+  const Model& model = *DefaultModelShared();
+  const StyleBank bank = *BuildStyleBank(model, SwingClip(model, 600, 2.0, 0.5));
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    // The child writes style after style (distinct ids) until it is killed.
+    auto store = server::StyleStore::Open(model, dir.path(), std::size_t{1} << 30, nullptr);
+    if (!store.ok()) _exit(2);
+    for (unsigned long i = 0;; ++i) {
+      char id[32];
+      std::snprintf(id, sizeof id, "sty_%016lx", i);
+      (void)(*store)->Put(id, "killed-" + std::to_string(i), bank);
+    }
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  kill(child, SIGKILL);
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the writer stopped on its own (status " << status << ")";
+  auto store = server::StyleStore::Open(model, dir.path(), std::size_t{1} << 30, nullptr);
+  ASSERT_TRUE(store.ok()) << store.status();
+  const auto listed = (*store)->List();
+  std::printf("%zu styles written before the kill; every one reads back\n", listed.size());
+  EXPECT_GT(listed.size(), 0u);
+  for (const auto& summary : listed) {
+    const auto style = (*store)->Get(summary.id);
+    ASSERT_NE(style, nullptr) << summary.id;
+    EXPECT_EQ(style->bank.whitened.rows(), bank.whitened.rows()) << summary.id;
+  }
 }
 
 TEST(ServerStoreTest, DamagedFilesInTheStoreAreSkippedAndNeverServed) {
