@@ -8,7 +8,8 @@ add_library(motionstyle_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/
             ${CMAKE_CURRENT_SOURCE_DIR}/support/turn_classifier.cc)
 target_include_directories(motionstyle_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(motionstyle_test_support PUBLIC motionstyle_engine GTest::gtest)
-target_compile_definitions(motionstyle_test_support PRIVATE MOTIONSTYLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(motionstyle_test_support PRIVATE MOTIONSTYLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                           MOTIONSTYLE_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 # The service's tests (server_*, client_*) start a real server in-process.
 if(TARGET motionstyle_service)
   add_library(motionstyle_server_fixture STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/server_fixture.cc)
