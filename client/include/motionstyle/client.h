@@ -148,7 +148,8 @@ class Client {
   absl::StatusOr<v1::StyleInfo> RegisterStyleFile(const std::string& path, const std::string& name = "");
   absl::StatusOr<v1::StyleInfo> RegisterStyleText(const std::string& bvh_text, const std::string& name = "");
   absl::StatusOr<std::vector<v1::StyleInfo>> ListStyles();
-  // Re-registers and retries once on NOT_FOUND for a style this client registered.
+  // Re-registers and retries (up to kMaxNotFoundRetries times) on NOT_FOUND for a style this
+  // client registered.
   absl::StatusOr<v1::StyleInfo> GetStyle(const std::string& style_id);
   // True when the server had the style. The client forgets the style's source.
   absl::StatusOr<bool> DeleteStyle(const std::string& style_id);
