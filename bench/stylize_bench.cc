@@ -87,6 +87,17 @@ void BM_BuildStyleBank(benchmark::State& state) {
 }
 BENCHMARK(BM_BuildStyleBank)->Arg(150)->Arg(300)->Arg(1000)->Arg(3000)->Arg(9000)->Unit(benchmark::kMillisecond);
 
+// The same with two threads, as the server registers a style: the clip and its mirror are
+// converted and encoded side by side. Wall time.
+void BM_BuildStyleBankTwoThreads(benchmark::State& state) {
+  omp_set_num_threads(2);
+  Eigen::setNbThreads(1);
+  const Clip style = Walk("active", static_cast<int>(state.range(0)));
+  for (auto _ : state) benchmark::DoNotOptimize(BuildStyleBank(DefaultModel(), style));
+  state.SetItemsProcessed(state.iterations() * state.range(0));
+}
+BENCHMARK(BM_BuildStyleBankTwoThreads)->Arg(300)->Arg(3000)->UseRealTime()->Unit(benchmark::kMillisecond);
+
 // Arguments: source frames, style frames; elastic with every default step.
 void BM_Stylize(benchmark::State& state) {
   OneCore();
@@ -118,8 +129,9 @@ void BM_StylizeVariant(benchmark::State& state) {
 }
 BENCHMARK(BM_StylizeVariant)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
-// The search alone: matrix products (ours) against direct loops over every candidate and bank
-// patch (baseline), same choices.
+// The search alone: ours (one source-by-bank-frame product, then 2 L interpolated entries per
+// candidate and patch) against direct loops over every candidate, bank patch and value
+// (baseline), same choices.
 struct SearchCase {
   RowMatrixXf whitened;
   StyleBank bank;
@@ -138,17 +150,17 @@ const SearchCase& Case() {
   return c;
 }
 
-void BM_SearchMatrixProducts(benchmark::State& state) {
+void BM_SearchSourceBankProducts(benchmark::State& state) {
   OneCore();
   const SearchCase& c = Case();
   for (auto _ : state) benchmark::DoNotOptimize(MatchElasticPatches(c.whitened, c.bank, c.search));
 }
-BENCHMARK(BM_SearchMatrixProducts)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SearchSourceBankProducts)->Unit(benchmark::kMillisecond);
 
 void BM_SearchDirectLoops(benchmark::State& state) {
   OneCore();
   const SearchCase& c = Case();
-  const int L = c.bank.patch_frames, width = static_cast<int>(c.bank.patches.cols());
+  const int L = c.bank.patch_frames, width = L * static_cast<int>(c.bank.whitened.cols());
   const int N = static_cast<int>(c.whitened.rows());
   for (auto _ : state) {
     int chosen_total = 0;
@@ -161,9 +173,11 @@ void BM_SearchDirectLoops(benchmark::State& state) {
         const RowMatrixXf window = SampleRows(c.whitened, frames.data(), L);
         const float norm = window.norm();
         for (int p = 0; p < c.bank.num_patches(); ++p) {
+          const float* patch = c.bank.whitened.row(c.bank.patch_start[p]).data();
           float dot = 0;
-          for (int k = 0; k < width; ++k) dot += window.data()[k] * c.bank.patches(p, k);
-          if (dot / norm > best) best = dot / norm, best_length = length;
+          for (int k = 0; k < width; ++k) dot += window.data()[k] * patch[k];
+          const float similarity = dot / (norm * c.bank.patch_norm[p]);
+          if (similarity > best) best = similarity, best_length = length;
         }
       }
       start += best_length;

@@ -381,7 +381,7 @@ TEST(StyleBankFile, SurvivesSaveAndLoadWithIdenticalOutput) {
   EXPECT_EQ(loaded->num_patches(), bank.num_patches());
   EXPECT_EQ(loaded->patch_start, bank.patch_start);
   EXPECT_TRUE(loaded->whitened == bank.whitened);
-  EXPECT_TRUE(loaded->patches == bank.patches);
+  EXPECT_EQ(loaded->patch_norm, bank.patch_norm);
   EXPECT_EQ(loaded->MemoryBytes(), bank.MemoryBytes());
 
   const Clip source = Walk(1.6);
@@ -431,8 +431,8 @@ TEST(StyleBank, MemoryBytesGrowsWithClipLength) {
               long_bank.MemoryBytes());
   EXPECT_GT(short_bank.MemoryBytes(), 0u);
   EXPECT_GT(long_bank.MemoryBytes(), short_bank.MemoryBytes());
-  // The patches dominate: at least their floats are counted.
-  EXPECT_GE(long_bank.MemoryBytes(), sizeof(float) * static_cast<std::size_t>(long_bank.patches.size()));
+  // The whitened latents dominate: at least their floats are counted.
+  EXPECT_GE(long_bank.MemoryBytes(), sizeof(float) * static_cast<std::size_t>(long_bank.whitened.size()));
   EXPECT_EQ(long_bank.clip_frames, 240);
   EXPECT_EQ(long_bank.num_patches(), 2 * (240 - long_bank.patch_frames + 1));
 }

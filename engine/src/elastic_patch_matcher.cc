@@ -9,54 +9,126 @@
 namespace motionstyle {
 namespace {
 
-// Banks with fewer patches are scored in one product: splitting them costs more in thread
-// start-up than it saves.
-constexpr int kParallelBankPatches = 8192;
-constexpr int kBankBlock = 2048;
+// Blocks of source-by-bank products hold at most this many floats (8 MiB) beyond the rows one
+// window needs; a bank this wide is also scored in parallel chunks of positions.
+constexpr Eigen::Index kProductBlockFloats = Eigen::Index{1} << 21;
+constexpr int kParallelPositions = 8192;
 
 struct BestMatch {
   float similarity = -std::numeric_limits<float>::infinity();
   int patch = 0;
 };
 
-// Flattened, unit-length windows: row r is `sequence` sampled at frames[r * L .. r * L + L).
-RowMatrixXf Candidates(const RowMatrixXf& sequence, const std::vector<double>& frames, int L) {
-  const int rows = static_cast<int>(frames.size()) / L;
-  const RowMatrixXf samples = SampleRows(sequence, frames.data(), static_cast<int>(frames.size()));
-  RowMatrixXf flat = Eigen::Map<const RowMatrixXf>(samples.data(), rows, static_cast<Eigen::Index>(L) * samples.cols());
-  for (int r = 0; r < rows; ++r) {
-    const float norm = flat.row(r).norm();
-    if (norm > 0) flat.row(r) /= norm;
+// Dot products of source rows with every bank frame, G = source x bank.whitened^T, computed
+// in row blocks as the search reaches them. A window sampled at fractional source frames
+// has, with any bank patch, the dot product sum_i (1 - a_i) G[f_i, p + i] + a_i G[f_i + 1, p + i]
+// (linear interpolation is linear): 2 L multiply-adds per pair instead of L x latent, one
+// small product shared by every candidate length, and no flattened copy of the bank's
+// patches.
+class SourceBankProducts {
+ public:
+  SourceBankProducts(const RowMatrixXf& source, const StyleBank& bank) : source_(source), bank_(bank) {}
+
+  // Makes rows lo..hi (inclusive) of G available, with rows after them when they fit.
+  void Cover(int lo, int hi) {
+    if (rows_ > 0 && lo >= first_ && hi < first_ + rows_) return;
+    const Eigen::Index columns = std::max<Eigen::Index>(1, bank_.whitened.rows());
+    const int budget = static_cast<int>(std::max<Eigen::Index>(1, kProductBlockFloats / columns));
+    first_ = lo;
+    rows_ = std::min(static_cast<int>(source_.rows()) - lo, std::max(hi - lo + 1, budget));
+    g_.resize(rows_, bank_.whitened.rows());
+    g_.noalias() = source_.middleRows(first_, rows_) * bank_.whitened.transpose();
   }
-  return flat;
+  const float* Row(int r) const { return g_.row(r - first_).data(); }
+
+ private:
+  const RowMatrixXf& source_;
+  const StyleBank& bank_;
+  RowMatrixXf g_;
+  int first_ = 0, rows_ = 0;
+};
+
+// For each window of L rows of `sequence` sampled at frames[r * L .. r * L + L), the most
+// similar bank patch by cosine similarity. Sampling follows SampleRows.
+std::vector<BestMatch> BestMatches(const RowMatrixXf& sequence, const double* frames, int windows,
+                                   const StyleBank& bank, SourceBankProducts& products) {
+  const int L = bank.patch_frames;
+  const int last = static_cast<int>(sequence.rows()) - 1;
+  // Every start of L consecutive bank frames; those straddling the clip/mirror join are
+  // computed but belong to no patch.
+  const int positions = static_cast<int>(bank.whitened.rows()) - L + 1;
+  std::vector<BestMatch> best(windows);
+  if (positions <= 0) return best;
+  Eigen::ArrayXf dots(positions);
+  std::vector<int> row(L);
+  std::vector<float> weight(L);
+  for (int r = 0; r < windows; ++r) {
+    int lo = last, hi = 0;
+    for (int i = 0; i < L; ++i) {
+      const double t = std::clamp(frames[r * L + i], 0.0, static_cast<double>(last));
+      row[i] = std::min(static_cast<int>(t), std::max(last - 1, 0));
+      weight[i] = static_cast<float>(t - row[i]);
+      lo = std::min(lo, row[i]);
+      hi = std::max(hi, weight[i] != 0 ? row[i] + 1 : row[i]);
+    }
+    products.Cover(lo, hi);
+    auto accumulate = [&](int first, int count) {
+      auto d = dots.segment(first, count);
+      d.setZero();
+      for (int i = 0; i < L; ++i) {
+        d += (1 - weight[i]) * Eigen::Map<const Eigen::ArrayXf>(products.Row(row[i]) + i + first, count);
+        if (weight[i] != 0) d += weight[i] * Eigen::Map<const Eigen::ArrayXf>(products.Row(row[i] + 1) + i + first, count);
+      }
+    };
+    if (positions < kParallelPositions || omp_get_max_threads() == 1) {
+      accumulate(0, positions);
+    } else {
+      const int chunks = (positions + kParallelPositions / 2 - 1) / (kParallelPositions / 2);
+#pragma omp parallel for schedule(static)
+      for (int c = 0; c < chunks; ++c) {
+        const int first = static_cast<int>(static_cast<long>(positions) * c / chunks);
+        accumulate(first, static_cast<int>(static_cast<long>(positions) * (c + 1) / chunks) - first);
+      }
+    }
+    const float norm = SampleRows(sequence, frames + r * L, L).norm();
+    for (int p = 0; p < bank.num_patches(); ++p) {
+      const float scale = norm * bank.patch_norm[p];
+      const float s = scale > 0 ? dots[bank.patch_start[p]] / scale : 0.0f;
+      if (s > best[r].similarity) best[r] = {s, p};
+    }
+  }
+  return best;
 }
 
-// For each candidate row, the most similar bank patch (cosine: both sides are unit length).
-std::vector<BestMatch> BestMatches(const RowMatrixXf& candidates, const StyleBank& bank) {
-  const int rows = static_cast<int>(candidates.rows());
-  const int patches = bank.num_patches();
-  auto score_block = [&](int first, int count, std::vector<BestMatch>* best) {
-    const RowMatrixXf scores = candidates * bank.patches.middleRows(first, count).transpose();
-    for (int r = 0; r < rows; ++r) {
-      Eigen::Index at;
-      const float s = scores.row(r).maxCoeff(&at);
-      if (s > (*best)[r].similarity) (*best)[r] = {s, first + static_cast<int>(at)};
+PatchChoice ChooseElasticPatchWith(SourceBankProducts& products, const RowMatrixXf& whitened, int start,
+                                   const StyleBank& bank, const ElasticSearch& search, double target_end) {
+  const int L = bank.patch_frames;
+  const int n_lengths = static_cast<int>(search.lengths.size());
+  std::vector<double> frames(static_cast<std::size_t>(n_lengths) * L);
+  for (int c = 0; c < n_lengths; ++c)
+    for (int i = 0; i < L; ++i) frames[c * L + i] = start + static_cast<double>(i) * search.lengths[c] / L;
+  const std::vector<BestMatch> best = BestMatches(whitened, frames.data(), n_lengths, bank, products);
+  int chosen = 0;
+  double chosen_score = -std::numeric_limits<double>::infinity();
+  for (int c = 0; c < n_lengths; ++c) {
+    double score = best[c].similarity;
+    if (search.target_length > 0) {
+      const double drift = (start + search.lengths[c] - target_end) / L;
+      score -= search.tempo_weight * drift * drift;
     }
-  };
-  std::vector<BestMatch> best(rows);
-  if (patches < kParallelBankPatches || omp_get_max_threads() == 1) {
-    score_block(0, patches, &best);
-    return best;
+    if (score > chosen_score) chosen_score = score, chosen = c;
   }
-  const int blocks = (patches + kBankBlock - 1) / kBankBlock;
-  std::vector<std::vector<BestMatch>> partial(blocks, std::vector<BestMatch>(rows));
-#pragma omp parallel for schedule(dynamic)
-  for (int b = 0; b < blocks; ++b)
-    score_block(b * kBankBlock, std::min(kBankBlock, patches - b * kBankBlock), &partial[b]);
-  for (const auto& p : partial)
-    for (int r = 0; r < rows; ++r)
-      if (p[r].similarity > best[r].similarity) best[r] = p[r];
-  return best;
+  return {start, search.lengths[chosen], best[chosen].patch, best[chosen].similarity};
+}
+
+std::vector<PatchChoice> MatchWindowsWith(SourceBankProducts& products, const RowMatrixXf& whitened,
+                                          const std::vector<double>& frames, const StyleBank& bank) {
+  const int L = bank.patch_frames;
+  const int windows = static_cast<int>(frames.size()) / L;
+  const std::vector<BestMatch> best = BestMatches(whitened, frames.data(), windows, bank, products);
+  std::vector<PatchChoice> out;
+  for (int i = 0; i < windows; ++i) out.push_back({static_cast<int>(frames[i * L]), L, best[i].patch, best[i].similarity});
+  return out;
 }
 
 }  // namespace
@@ -83,43 +155,25 @@ RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames,
 
 PatchChoice ChooseElasticPatch(const RowMatrixXf& whitened, int start, const StyleBank& bank,
                                const ElasticSearch& search, double target_end) {
-  const int L = bank.patch_frames;
-  const int n_lengths = static_cast<int>(search.lengths.size());
-  std::vector<double> frames(static_cast<std::size_t>(n_lengths) * L);
-  for (int c = 0; c < n_lengths; ++c)
-    for (int i = 0; i < L; ++i) frames[c * L + i] = start + static_cast<double>(i) * search.lengths[c] / L;
-  const std::vector<BestMatch> best = BestMatches(Candidates(whitened, frames, L), bank);
-  int chosen = 0;
-  double chosen_score = -std::numeric_limits<double>::infinity();
-  for (int c = 0; c < n_lengths; ++c) {
-    double score = best[c].similarity;
-    if (search.target_length > 0) {
-      const double drift = (start + search.lengths[c] - target_end) / L;
-      score -= search.tempo_weight * drift * drift;
-    }
-    if (score > chosen_score) chosen_score = score, chosen = c;
-  }
-  return {start, search.lengths[chosen], best[chosen].patch, best[chosen].similarity};
+  SourceBankProducts products(whitened, bank);
+  return ChooseElasticPatchWith(products, whitened, start, bank, search, target_end);
 }
 
 std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::vector<double>& frames,
                                       const StyleBank& bank) {
-  const int L = bank.patch_frames;
-  const std::vector<BestMatch> best = BestMatches(Candidates(whitened, frames, L), bank);
-  std::vector<PatchChoice> out;
-  for (std::size_t i = 0; i < best.size(); ++i)
-    out.push_back({static_cast<int>(frames[i * L]), L, best[i].patch, best[i].similarity});
-  return out;
+  SourceBankProducts products(whitened, bank);
+  return MatchWindowsWith(products, whitened, frames, bank);
 }
 
 PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search) {
   const int L = bank.patch_frames;
   const double last = static_cast<double>(whitened_source.rows() - 1);
   PatchPlan plan;
+  SourceBankProducts products(whitened_source, bank);
   std::vector<double> full_map;  // the map before it is cut at the source's end
   for (int start = 0; plan.patches.empty() || start < last;) {
     const double target_end = search.target_length * static_cast<double>(plan.patches.size() + 1);
-    const PatchChoice choice = ChooseElasticPatch(whitened_source, start, bank, search, target_end);
+    const PatchChoice choice = ChooseElasticPatchWith(products, whitened_source, start, bank, search, target_end);
     plan.patches.push_back(choice);
     for (int i = 0; i < L; ++i) full_map.push_back(start + static_cast<double>(i) * choice.source_length / L);
     start += choice.source_length;
@@ -129,7 +183,7 @@ PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBan
   const int seams = static_cast<int>(plan.patches.size()) - 1;
   if (seams > 0) {
     const std::vector<double> seam_frames(full_map.begin() + L / 2, full_map.begin() + L / 2 + static_cast<long>(seams) * L);
-    plan.seams = MatchWindows(whitened_source, seam_frames, bank);
+    plan.seams = MatchWindowsWith(products, whitened_source, seam_frames, bank);
   }
   for (double f : full_map) {
     if (f > last + 1e-9) break;

@@ -1,6 +1,10 @@
 #include "motionstyle/style_bank.h"
 
+#include <algorithm>
 #include <cmath>
+#include <optional>
+
+#include <omp.h>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -15,20 +19,19 @@ namespace {
 constexpr char kFormat[] = "motionstyle-style-bank";
 constexpr int kVersion = 1;
 
-// Unit-length flattened windows of L frames inside each of the two halves of `whitened`.
+// Every window of L frames inside each of the two halves of `whitened`, and its length.
 void BuildPatches(StyleBank* bank) {
   const int L = bank->patch_frames;
   const int latent = static_cast<int>(bank->whitened.cols());
   bank->patch_start.clear();
   for (int half = 0; half < 2; ++half)
     for (int start = 0; start + L <= bank->clip_frames; ++start) bank->patch_start.push_back(half * bank->clip_frames + start);
-  bank->patches.resize(bank->num_patches(), static_cast<Eigen::Index>(L) * latent);
+  bank->patch_norm.resize(bank->patch_start.size());
   for (int p = 0; p < bank->num_patches(); ++p) {
     // Rows of a row-major matrix are contiguous, so a window is one flat run of values.
-    const Eigen::Map<const Eigen::RowVectorXf> window(bank->whitened.row(bank->patch_start[p]).data(),
-                                                     static_cast<Eigen::Index>(L) * latent);
-    const float norm = window.norm();
-    bank->patches.row(p) = norm > 0 ? (window / norm).eval() : window.eval();
+    bank->patch_norm[p] = Eigen::Map<const Eigen::RowVectorXf>(bank->whitened.row(bank->patch_start[p]).data(),
+                                                               static_cast<Eigen::Index>(L) * latent)
+                              .norm();
   }
 }
 
@@ -57,7 +60,7 @@ int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) /
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
-                          whitened.size() + height.size() + speed.size() + patches.size()) +
+                          whitened.size() + height.size() + speed.size() + patch_norm.size()) +
          sizeof(int) * patch_start.size();
 }
 
@@ -68,18 +71,27 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
     return absl::InvalidArgumentError(absl::StrCat("patch of ", patch_frames, " frames is too short for the encoder's ",
                                                    model.weights.kernel, "-frame kernel: at least ",
                                                    MinimumPatchFrames(model), " frames"));
-  const Clip clip = std::abs(style.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate
-                        ? Resample(style, layout.frame_rate)
-                        : style;
+  std::optional<Clip> resampled;
+  if (std::abs(style.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate)
+    resampled = Resample(style, layout.frame_rate);
+  const Clip& clip = resampled ? *resampled : style;
   if (clip.num_frames < patch_frames)
     return absl::InvalidArgumentError(absl::StrCat("style clip has ", clip.num_frames, " frames at ", layout.frame_rate,
                                                    " frames/s, shorter than one patch of ", patch_frames, " frames"));
-  auto features = ToFeatures(layout, clip);
-  if (!features.ok()) return absl::InvalidArgumentError(absl::StrCat("style: ", features.status().message()));
-  auto mirrored = ToFeatures(layout, MirrorClip(MakeMirror(layout), layout, clip));
-  if (!mirrored.ok()) return mirrored.status();
+  // The clip and its mirror are independent until the statistics: one thread each when two
+  // are free (a registration's latency), the same work in turn otherwise.
+  absl::StatusOr<Features> halves[2];
+  RowMatrixXf latents[2];
+#pragma omp parallel for num_threads(std::min(2, omp_get_max_threads())) schedule(static, 1)
+  for (int half = 0; half < 2; ++half) {
+    halves[half] = half == 0 ? ToFeatures(layout, clip) : ToFeatures(layout, MirrorClip(MakeMirror(layout), layout, clip));
+    if (halves[half].ok()) latents[half] = EncodeFeatures(model, *halves[half]);
+  }
+  if (!halves[0].ok()) return absl::InvalidArgumentError(absl::StrCat("style: ", halves[0].status().message()));
+  if (!halves[1].ok()) return halves[1].status();
+  const Features *features = &*halves[0], *mirrored = &*halves[1];
+  const RowMatrixXf &z = latents[0], &zm = latents[1];
 
-  const RowMatrixXf z = EncodeFeatures(model, *features), zm = EncodeFeatures(model, *mirrored);
   StyleBank bank;
   bank.model_id = model.id;
   bank.patch_frames = patch_frames;
@@ -90,7 +102,7 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
   bank.clip_statistics = FitLatentStatistics({&z});
   bank.whitened.resize(2 * z.rows(), z.cols());
   bank.whitened << Whiten(bank.statistics, z), Whiten(bank.statistics, zm);
-  for (const Features* f : {&*features, &*mirrored})
+  for (const Features* f : {features, mirrored})
     for (int i = 0; i < f->num_frames(); ++i) {
       bank.height.push_back(static_cast<float>(f->trajectory(i, kHeight)));
       bank.speed.push_back(static_cast<float>(std::hypot(f->trajectory(i, kForwardVelocity), f->trajectory(i, kLeftVelocity))));

@@ -53,20 +53,21 @@ struct PatchPlan {
 };
 
 // Searches `whitened_source` (frames x latent, at least one frame) against `bank`
-// exhaustively: for each patch in turn every candidate length against every bank patch, as
-// one matrix product, greedy in source order. Bank patches are scored in parallel blocks
-// (OpenMP) when the bank is large.
+// exhaustively: for each patch in turn every candidate length against every bank patch,
+// greedy in source order. The arithmetic is one product of the source's rows with the bank's
+// frames (in row blocks of at most 8 MiB); a candidate's similarity with a patch is then a
+// sum of L interpolated entries of it. Wide banks are scored in parallel chunks (OpenMP).
 PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search);
 
 // One greedy step: the best candidate length and bank patch for a patch whose window starts
-// at row `start` of `whitened`, all candidates against the whole bank in one product. The
+// at row `start` of `whitened`, all candidates against the whole bank. The
 // tempo prior's drift is measured against `target_end` (rows; used when search.target_length
 // > 0).
 PatchChoice ChooseElasticPatch(const RowMatrixXf& whitened, int start, const StyleBank& bank,
                                const ElasticSearch& search, double target_end);
 
 // The most similar bank patch for each window of L rows of `whitened` sampled at `frames`
-// (L fractional rows per window), all windows in one product.
+// (L fractional rows per window).
 std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::vector<double>& frames,
                                       const StyleBank& bank);
 

@@ -44,11 +44,11 @@ struct StyleBank {
   // Horizontal root speed per frame of `whitened` (length units per frame): the style's own
   // speed over ground, for RootMode::kStyleStride.
   std::vector<float> speed;
-  // Every window of L frames (stride 1) that lies inside the clip or inside the mirror,
-  // flattened (L * latent values) and scaled to unit length, so one matrix product gives
-  // cosine similarities. Derived from `whitened`; not serialised.
-  RowMatrixXf patches;
-  std::vector<int> patch_start;  // row of `whitened` where each patch begins
+  // The patches: every window of L frames (stride 1) that lies inside the clip or inside the
+  // mirror, by the row of `whitened` where it begins, and the Euclidean length of its
+  // L x latent values (for cosine similarity). Derived from `whitened`; not serialised.
+  std::vector<int> patch_start;
+  std::vector<float> patch_norm;
 
   int num_patches() const { return static_cast<int>(patch_start.size()); }
   // Bytes held in memory (what a cache budget counts).
