@@ -205,7 +205,9 @@ TEST_F(SyntheticStream, StrengthAndStyleChangeMidStreamWithoutJumps) {
     auto stream = *StreamStylizer::Create(model, {&first}, {1.0}, StreamOptions());
     std::vector<StreamFrame> frames;
     for (int f = 0; f < source.num_frames; ++f) {
-      if (controls && f == 100) EXPECT_TRUE(stream->SetStrength(0.3, 1.0).ok());
+      if (controls && f == 100) {
+        EXPECT_TRUE(stream->SetStrength(0.3, 1.0).ok());
+      }
       if (controls && f == 200) {
         EXPECT_EQ(stream->AddStyle(&slow), 1);
         EXPECT_TRUE(stream->SetWeights({0, 1}, 1.5).ok());

@@ -60,7 +60,7 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
     for (int f = 0; f < frames; ++f) {
       Quat q = folded.rotation(f, j);
       if (j == t) q = QuatFromAxisAngle(kUp, -heading[f]) * q;
-      const Quat relative = (from_reference * q).normalized();
+      const Quat relative = from_reference * q;  // both exp-maps normalise it
       // The first frame takes the principal branch: relative to the reference it is small,
       // so every clip starts on the same branch; later frames stay continuous.
       const Vec3 v = f == 0 ? ExpMapFromQuat(relative) : ContinuousExpMap(relative, previous);

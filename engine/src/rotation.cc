@@ -114,8 +114,12 @@ Quat QuatFromExpMap(const Vec3& v) {
 }
 
 Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
-  const Vec3 v = ExpMapFromQuat(q);
-  const double angle = v.norm();
+  // ExpMapFromQuat's steps written out, so the axis and angle come from one normalisation
+  // (features convert every joint of every frame through here).
+  const double scale = (q.w() < 0 ? -1.0 : 1.0) / q.norm();
+  const Vec3 vec = q.vec() * scale;
+  const double sin_half = vec.norm();
+  const double angle = sin_half == 0 ? 0.0 : 2 * std::atan2(sin_half, q.w() * scale);
   if (angle < kTinyAngle) {
     // The identity: zero, or a whole number of turns about any axis. Keep previous's axis.
     const double previous_length = previous.norm();
@@ -124,9 +128,11 @@ Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
     return previous * (turns * kTwoPi / previous_length);
   }
   // The equivalents are axis * t for t in angle + 2 pi Z (negative t flips the direction);
-  // |axis * t - previous| is smallest for the t closest to axis . previous.
-  const Vec3 axis = v / angle;
-  return axis * WrapNear(angle, axis.dot(previous));
+  // |axis * t - previous| is smallest for the t closest to axis . previous. Within pi of the
+  // angle that is the angle itself, the common case.
+  const Vec3 axis = vec / sin_half;
+  const double along = axis.dot(previous);
+  return axis * (std::abs(along - angle) < kPi ? angle : WrapNear(angle, along));
 }
 
 Quat QuatCloseTo(const Quat& q, const Quat& previous) {

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "motionstyle/elastic_patch_matcher.h"
@@ -199,8 +200,9 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
   if (source.num_frames == 0) return absl::InvalidArgumentError("source has no frames");
   const FeatureLayout& layout = model.layout;
   const double fps = layout.frame_rate;
-  const Clip clip =
-      std::abs(source.frame_rate - fps) > 1e-6 * fps ? Resample(source, fps) : source;
+  std::optional<Clip> resampled;
+  if (std::abs(source.frame_rate - fps) > 1e-6 * fps) resampled = Resample(source, fps);
+  const Clip& clip = resampled ? *resampled : source;
   auto features = ToFeatures(layout, clip);
   if (!features.ok()) return absl::InvalidArgumentError(absl::StrCat("source: ", features.status().message()));
   const int N = features->num_frames();
