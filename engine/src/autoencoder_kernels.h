@@ -63,12 +63,13 @@ using ScalarOf = typename decltype(Weights::w1)::Scalar;
 // Storage for the intermediates, kept per thread from call to call. glibc returns freed
 // multi-megabyte blocks to the kernel, and faulting their pages back in on every call cost more
 // than the arithmetic (a 300-frame Encode + Decode took 2.5x as long). A thread keeps the
-// largest size it has needed: about 4 x frames x hidden scalars after a training step.
+// largest size it has needed: about 4 x frames x hidden scalars after a training step, and
+// frames x kernel x pose_dim more after a Decode (34 MB for 9,000 frames of the default model).
 template <typename S>
 class Scratch {
  public:
   enum Slot {
-    kPaddedInput, kHidden, kLatent, kDecoderHidden, kPaddedDecoderInput, kFlippedKernel,
+    kPaddedInput, kHidden, kLatent, kDecoderHidden, kPaddedDecoderInput, kFlippedKernel, kDecoderProducts,
     kOutput, kPaddedError, kHiddenGradient, kLatentGradient, kSlots
   };
 
@@ -161,6 +162,26 @@ void ConvolveTransposed(const Buffer& padded_v, const Wt& wt, int kernel, Out&& 
   out.noalias() = WindowsOf(padded_v, kernel) * wt;
 }
 
+// The transposed convolution again, as one product and shifted sums: with P = v w1 (frames x
+// kernel * pose_dim, block k = v times w1's k-th column block),
+//   out[s] = sum_j P[s + j - r, block K-1-j]   over the rows s + j - r inside v.
+// The same arithmetic as ConvolveTransposed without its im2col view of v, which Eigen packs
+// at kernel times v's size (3840 columns for the default model), and without a flipped
+// kernel: inference decodes this way. `products` is frames x kernel * pose_dim scratch.
+template <typename V, typename W1, typename Products, typename Out>
+void ConvolveTransposedByShifts(const V& v, const W1& w1, int kernel, Products&& products, Out&& out) {
+  const Index frames = v.rows(), pose_dim = w1.cols() / kernel, pad = kernel / 2;
+  products.noalias() = v * w1;
+  out.setZero();
+  for (int j = 0; j < kernel; ++j) {
+    const Index offset = j - pad;  // out row s reads products row s + offset
+    const Index first = std::max<Index>(0, -offset), last = std::min(frames, frames - offset);
+    if (last > first)
+      out.middleRows(first, last - first) +=
+          products.block(first + offset, (kernel - 1 - j) * pose_dim, last - first, pose_dim);
+  }
+}
+
 // m = relu(m + bias), the bias added to every row.
 template <typename M, typename Bias>
 void AddBiasRelu(M&& m, const Bias& bias) {
@@ -216,20 +237,14 @@ RowMatrix<ScalarOf<Weights>> Decode(const Weights& w, const RowMatrix<ScalarOf<W
   if (z.cols() != w.w2.rows())
     throw std::invalid_argument("autoencoder: latents have " + std::to_string(z.cols()) +
                                 " channels, the weights " + std::to_string(w.w2.rows()));
-  const int pad = w.kernel / 2;
   const Index frames = z.rows(), hidden = w.w1.rows();
   Scratch<S>& scratch = Scratch<S>::ForThisThread();
-  RowView<S> padded_v = scratch.Row(Scratch<S>::kPaddedDecoderInput, frames + 2 * pad, hidden);
-  padded_v.topRows(pad).setZero();
-  padded_v.bottomRows(pad).setZero();
-  auto v = padded_v.middleRows(pad, frames);
+  RowView<S> v = scratch.Row(Scratch<S>::kDecoderHidden, frames, hidden);
   DecoderHidden(w, z, v);
   v.rowwise() -= w.b1.transpose();
-  RowView<S> wt = scratch.Row(Scratch<S>::kFlippedKernel, w.kernel * hidden, PoseDim(w));
-  FlippedTransposedKernel(w.w1, w.kernel, wt);
-  // Eigen's GEMM runs about 10% faster into a column-major product here (60 columns).
-  ColView<S> y = scratch.Col(Scratch<S>::kOutput, frames, PoseDim(w));
-  ConvolveTransposed(padded_v, wt, w.kernel, y);
+  RowView<S> products = scratch.Row(Scratch<S>::kDecoderProducts, frames, w.w1.cols());
+  RowMatrix<S> y(frames, PoseDim(w));
+  ConvolveTransposedByShifts(v, w.w1, w.kernel, products, y);
   return y;
 }
 
