@@ -13,6 +13,7 @@
 #include "motionstyle/autoencoder.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -211,6 +212,28 @@ INSTANTIATE_TEST_SUITE_P(
                       ForwardCase{3, 9, 4, 15, 6}, ForwardCase{3, 9, 4, 15, 14},
                       ForwardCase{6, 16, 5, 15, 15}, ForwardCase{6, 16, 5, 15, 40},
                       ForwardCase{60, 64, 32, 15, 33}));
+
+// The windowed forms a stream uses: rows of the whole-sequence result from their own windows.
+TEST(AutoencoderTest, WindowsAreRowsOfTheWholeSequence) {
+  const AutoencoderWeights w = TestWeights({6, 16, 5, 15}, 7);
+  const RowMatrixXf x = RandomMatrixF(40, 6, 8), z = RandomMatrixF(40, 5, 9);
+  const RowMatrixXf encoded = Encode(w, x), decoded = Decode(w, z);
+  for (auto [first, count, stride] : {std::array<int, 3>{0, 40, 1}, {0, 1, 1}, {3, 9, 1}, {35, 5, 1},
+                                      {0, 10, 4}, {2, 9, 4}, {5, 3, 7}}) {
+    const RowMatrixXf window = EncodeWindow(w, x, first, count, stride);
+    ASSERT_EQ(window.rows(), count);
+    for (int r = 0; r < count; ++r)
+      EXPECT_LT((window.row(r) - encoded.row(first + r * stride)).norm(), 1e-5f * encoded.row(first + r * stride).norm() + 1e-6f)
+          << "first " << first << " stride " << stride << " row " << r;
+  }
+  const RowMatrixXf kernel = DecoderKernel(w);
+  for (auto [first, count] : {std::array<int, 2>{0, 40}, {0, 1}, {3, 9}, {35, 5}}) {
+    const RowMatrixXf window = DecodeWindow(w, kernel, z, first, count);
+    ASSERT_EQ(window.rows(), count);
+    EXPECT_LT((window - decoded.middleRows(first, count)).norm(), 1e-5f * decoded.norm()) << "first " << first;
+  }
+  EXPECT_THROW(EncodeWindow(w, x, 0, 4, 0), std::invalid_argument);
+}
 
 TEST(AutoencoderTest, EmptySequencesGiveEmptyResults) {
   const AutoencoderWeights w = TestWeights({4, 6, 3, 15}, 1);

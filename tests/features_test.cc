@@ -120,6 +120,33 @@ TEST(FeaturesTest, ReferenceKeepsExpMapsAwayFromTheBranchCut) {
   EXPECT_LT(largest, 1.0);
 }
 
+// A clip converted in pieces, each continuing from the last pose row of the one before, has
+// the whole clip's features, branch choices included (a joint spinning through several turns).
+TEST(FeaturesTest, PiecesContinuingFromThePreviousPoseAreTheWholeClip) {
+  SyntheticWalk walk;
+  walk.frames = 90;
+  Clip clip = MakeSyntheticWalk(walk);
+  const int arm = clip.skeleton.Find("UpperArm_L");
+  for (int f = 0; f < clip.num_frames; ++f)
+    clip.rotation(f, arm) = QuatFromAxisAngle(Vec3(1, 2, 0.5), 0.25 * f) * clip.rotation(f, arm);
+  const FeatureLayout layout = Layout();
+  const Features whole = *ToFeatures(layout, clip);
+  ASSERT_GT(whole.pose.middleCols(3 * arm, 3).rowwise().norm().maxCoeff(), 4 * M_PI);  // past the principal branch
+  RowMatrixXf pieces(0, layout.pose_dim());
+  for (auto [from, to] : {std::pair{0, 1}, {1, 2}, {2, 17}, {17, 40}, {40, 90}}) {
+    const Eigen::RowVectorXf previous = from == 0 ? Eigen::RowVectorXf() : pieces.bottomRows<1>().eval();
+    auto piece = ToFeatures(layout, SubClip(clip, from, to), previous);
+    ASSERT_TRUE(piece.ok()) << piece.status();
+    RowMatrixXf grown(pieces.rows() + piece->pose.rows(), pieces.cols());
+    grown << pieces, piece->pose;
+    pieces = grown;
+  }
+  EXPECT_LT((pieces - whole.pose).cwiseAbs().maxCoeff(), 1e-5f);
+  auto wrong = ToFeatures(layout, SubClip(clip, 0, 3), Eigen::RowVectorXf::Zero(5));
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_THAT(wrong.status().message(), ::testing::HasSubstr("previous pose has 5 values, expected"));
+}
+
 TEST(FeaturesTest, RejectsAnotherSkeletonNamingTheJoint) {
   Clip clip = MakeSyntheticWalk({});
   clip.skeleton.names[2] = "Chest2";

@@ -18,17 +18,6 @@
 namespace motionstyle {
 namespace {
 
-// Frames [from, to) of a clip.
-Clip Slice(const Clip& clip, int from, int to) {
-  Clip out = RestClip(clip.skeleton, to - from, clip.frame_rate);
-  for (int f = from; f < to; ++f)
-    for (int j = 0; j < clip.num_joints(); ++j) {
-      out.rotation(f - from, j) = clip.rotation(f, j);
-      out.translation(f - from, j) = clip.translation(f, j);
-    }
-  return out;
-}
-
 // The clip streamed in messages of `chunk` frames; output frames as a clip, and how many
 // source frames each output frame waited for beyond the one it shows.
 struct Streamed {
@@ -41,7 +30,7 @@ Streamed StreamClip(StreamStylizer& stream, const Clip& source, int chunk) {
   Streamed out;
   for (int f = 0; f < source.num_frames; f += chunk) {
     const std::size_t before = frames.size();
-    EXPECT_TRUE(stream.Push(Slice(source, f, std::min(source.num_frames, f + chunk)), &frames).ok());
+    EXPECT_TRUE(stream.Push(SubClip(source, f, std::min(source.num_frames, f + chunk)), &frames).ok());
     const int arrived = std::min(source.num_frames, f + chunk) - 1;
     for (std::size_t i = before; i < frames.size(); ++i)
       out.worst_wait = std::max(out.worst_wait,
@@ -212,7 +201,7 @@ TEST_F(SyntheticStream, StrengthAndStyleChangeMidStreamWithoutJumps) {
         EXPECT_EQ(stream->AddStyle(&slow), 1);
         EXPECT_TRUE(stream->SetWeights({0, 1}, 1.5).ok());
       }
-      EXPECT_TRUE(stream->Push(Slice(source, f, f + 1), &frames).ok());
+      EXPECT_TRUE(stream->Push(SubClip(source, f, f + 1), &frames).ok());
     }
     stream->Finish(&frames);
     return frames;
@@ -247,7 +236,7 @@ TEST_F(SyntheticStream, EndlessStreamKeepsMemoryAndWarpBounded) {
   long worst_warp = 0;
   for (int loop = 0; loop < 20; ++loop)
     for (int f = 0; f < source.num_frames; f += 10) {
-      ASSERT_TRUE(stream->Push(Slice(source, f, f + 10), &frames).ok());
+      ASSERT_TRUE(stream->Push(SubClip(source, f, f + 10), &frames).ok());
       worst_warp = std::max(worst_warp, std::abs(stream->frames_out() - stream->frames_in()));
       if (loop == 2 && f == 0) memory_early = stream->MemoryBytes();
     }

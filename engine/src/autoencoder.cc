@@ -91,15 +91,19 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x) {
   return autoencoder_internal::Encode(w, x);
 }
 
-RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count) {
+RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count, int stride) {
   using namespace autoencoder_internal;
   CheckWeights(w, x.cols());
+  if (stride < 1) throw std::invalid_argument("autoencoder: stride must be positive");
   const int pad = w.kernel / 2;
   const int n = static_cast<int>(x.rows());
-  RowMatrixXf context = RowMatrixXf::Zero(count + 2 * pad, x.cols());
-  for (int r = 0; r < count + 2 * pad; ++r)
+  const int span = count > 0 ? (count - 1) * stride + 1 : 0;  // frames from the first row to the last
+  RowMatrixXf context = RowMatrixXf::Zero(span + 2 * pad, x.cols());
+  for (int r = 0; r < span + 2 * pad; ++r)
     if (const int f = first - pad + r; f >= 0 && f < n) context.row(r) = x.row(f);
-  RowMatrixXf h = WindowsOf(context, w.kernel) * w.w1.transpose();
+  // The windows of every stride-th frame: rows `stride` context rows apart.
+  const Windows<float> windows(context.data(), count, w.kernel * x.cols(), Eigen::OuterStride<>(stride * x.cols()));
+  RowMatrixXf h = windows * w.w1.transpose();
   AddBiasRelu(h, w.b1);
   RowMatrixXf z(count, w.w2.rows());
   EncoderLatent(w, h, z);

@@ -283,6 +283,17 @@ void WriteJointChannels(const Clip& clip, int j, const BvhJoint& joint, int firs
 
 }  // namespace
 
+Clip SubClip(const Clip& clip, int from, int to) {
+  Clip out;
+  out.skeleton = clip.skeleton;
+  out.frame_rate = clip.frame_rate;
+  out.num_frames = to - from;
+  const std::size_t joints = clip.num_joints();
+  out.rotations.assign(clip.rotations.begin() + from * joints, clip.rotations.begin() + to * joints);
+  out.translations.assign(clip.translations.begin() + from * joints, clip.translations.begin() + to * joints);
+  return out;
+}
+
 Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate) {
   Clip clip;
   clip.skeleton = skeleton;

@@ -18,6 +18,13 @@ Vec3 Horizontal(const Vec3& v) { return Vec3(v.x(), 0, v.z()); }
 }  // namespace
 
 absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& clip) {
+  return ToFeatures(layout, clip, Eigen::RowVectorXf());
+}
+
+absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& clip, const Eigen::RowVectorXf& previous_pose) {
+  if (previous_pose.size() != 0 && previous_pose.size() != layout.pose_dim())
+    return absl::InvalidArgumentError(absl::StrCat("previous pose has ", previous_pose.size(), " values, expected ",
+                                                   layout.pose_dim()));
   if (const std::string mismatch = DescribeSkeletonMismatch(layout, clip.skeleton); !mismatch.empty())
     return absl::InvalidArgumentError(absl::StrCat("skeleton differs from the model's: ", mismatch));
   if (std::abs(clip.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate)
@@ -56,14 +63,15 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
   for (int i = 0; i < r; ++i) {
     const int j = layout.rotating_joints[i];
     const Quat from_reference = layout.reference[i].conjugate();
-    Vec3 previous = Vec3::Zero();
+    const bool continues = previous_pose.size() != 0;
+    Vec3 previous = continues ? previous_pose.segment<3>(3 * i).transpose().cast<double>().eval() : Vec3::Zero();
     for (int f = 0; f < frames; ++f) {
       Quat q = folded.rotation(f, j);
       if (j == t) q = QuatFromAxisAngle(kUp, -heading[f]) * q;
       const Quat relative = from_reference * q;  // both exp-maps normalise it
       // The first frame takes the principal branch: relative to the reference it is small,
       // so every clip starts on the same branch; later frames stay continuous.
-      const Vec3 v = f == 0 ? ExpMapFromQuat(relative) : ContinuousExpMap(relative, previous);
+      const Vec3 v = f == 0 && !continues ? ExpMapFromQuat(relative) : ContinuousExpMap(relative, previous);
       out.pose.block<1, 3>(f, 3 * i) = v.cast<float>().transpose();
       previous = v;
     }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <mutex>
 
@@ -198,31 +199,22 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
   for (const Vec3& v : frames.translations)
     if (!v.allFinite()) return absl::InvalidArgumentError("a translation is not finite");
 
-  const Clip mirrored = MirrorClip(s.mirror, layout, frames);
-  auto features = ToFeatures(layout, frames);
-  auto mirrored_features = ToFeatures(layout, mirrored);
+  auto features = ToFeatures(layout, frames, s.previous_pose);
   if (!features.ok()) return features.status();
+  auto mirrored_features = ToFeatures(layout, MirrorClip(s.mirror, layout, frames), s.previous_mirrored_pose);
   if (!mirrored_features.ok()) return mirrored_features.status();
+  const int last = frames.num_frames - 1;
+  s.previous_pose = features->pose.row(last);
+  s.previous_mirrored_pose = mirrored_features->pose.row(last);
+  // Stored normalised: the encoder's zero padding is zero in normalised units.
+  const RowMatrixXf pose = s.model->normalisation.Apply(features->pose);
+  const RowMatrixXf mirrored_pose = s.model->normalisation.Apply(mirrored_features->pose);
   const Clip folded = FoldTrajectoryAncestors(layout, frames);
   const Vec3 offset = TrajectoryAncestorsOffset(layout);
-  const int t = layout.trajectory_joint, pose_dim = layout.pose_dim();
-  // Re-pick each exp-map's branch next to the previous frame's (ToFeatures started this
-  // chunk on the principal branch).
-  auto continuous = [&](Eigen::RowVectorXf row, Eigen::RowVectorXf* previous) {
-    if (previous->size() == pose_dim)
-      for (int i = 0; i < pose_dim; i += 3) {
-        const Vec3 v = row.segment<3>(i).transpose().cast<double>();
-        const Vec3 c = ContinuousExpMap(QuatFromExpMap(v), previous->segment<3>(i).transpose().cast<double>());
-        row.segment<3>(i) = c.cast<float>().transpose();
-      }
-    *previous = row;
-    return row;
-  };
+  const int t = layout.trajectory_joint;
   for (int f = 0; f < frames.num_frames; ++f) {
-    // Stored normalised: the encoder's zero padding is zero in normalised units.
-    s.pose.push_back(s.model->normalisation.Apply(continuous(features->pose.row(f), &s.previous_pose)).row(0));
-    s.mirrored_pose.push_back(
-        s.model->normalisation.Apply(continuous(mirrored_features->pose.row(f), &s.previous_mirrored_pose)).row(0));
+    s.pose.push_back(pose.row(f));
+    s.mirrored_pose.push_back(mirrored_pose.row(f));
     const Vec3 p = offset + folded.translation(f, t);
     double h = HeadingOf(layout, folded.rotation(f, t));
     if (s.frames_in + f > 0) h = s.previous_heading + std::remainder(h - s.previous_heading, 2 * M_PI);
@@ -232,21 +224,19 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
     s.height.push_back(p.dot(kUp));
     s.heading.push_back(h);
   }
-  // Keep the last few seconds as a clip for the cadence estimate.
+  // Keep the last few seconds as a clip for the cadence estimate: appended to, and cut back
+  // to those seconds only when it holds twice as many, so a frame costs O(1).
   Clip& recent = s.recent;
+  recent.rotations.insert(recent.rotations.end(), frames.rotations.begin(), frames.rotations.end());
+  recent.translations.insert(recent.translations.end(), frames.translations.begin(), frames.translations.end());
+  recent.num_frames += frames.num_frames;
   const int keep = static_cast<int>(kCadenceWindowSeconds * s.fps);
-  const int total = std::min(keep, recent.num_frames + frames.num_frames);
-  Clip joined = RestClip(frames.skeleton, total, s.fps);
-  const int from_old = total - frames.num_frames;
-  for (int f = 0; f < total; ++f)
-    for (int j = 0; j < joined.num_joints(); ++j) {
-      const bool old = f < from_old;
-      const int src = old ? recent.num_frames - from_old + f : f - from_old;
-      const Clip& c = old ? recent : frames;
-      joined.rotation(f, j) = c.rotation(src, j);
-      joined.translation(f, j) = c.translation(src, j);
-    }
-  recent = std::move(joined);
+  if (recent.num_frames > 2 * keep) {
+    const std::size_t drop = static_cast<std::size_t>(recent.num_frames - keep) * recent.num_joints();
+    recent.rotations.erase(recent.rotations.begin(), recent.rotations.begin() + drop);
+    recent.translations.erase(recent.translations.begin(), recent.translations.begin() + drop);
+    recent.num_frames = keep;
+  }
   s.frames_in += frames.num_frames;
   return absl::OkStatus();
 }
@@ -259,6 +249,7 @@ RowMatrixXf Rows(const Window<Eigen::RowVectorXf>& w, long from, long to, int wi
 }
 
 void AdvanceTrack(State& s, Track& track);
+void EncodeMirrorMeans(State& s);
 
 // Rows [from, to) of a window of rows that exist (from >= its first row), and past its last
 // row up to `to`, the last row repeated when `repeat_last` (a low-latency stream's guess at
@@ -271,17 +262,35 @@ RowMatrixXf Context(const Window<Eigen::RowVectorXf>& w, long from, long to, boo
   return out;
 }
 
+// Latents the next patch decision of any track needs (AdvanceTrack's condition).
+long NextDecisionLatents(const State& s) {
+  long need = std::numeric_limits<long>::max();
+  for (const Track& t : s.tracks)
+    if (!t.complete) need = std::min(need, t.next_start + WindowReach(t.lengths.back(), t.bank->patch_frames) + 1);
+  return need;
+}
+
 // Encodes every source frame whose encoder window is complete (or every frame once the
 // source ended), and updates the running statistics and trailing sums.
+//
+// Only patch decisions read new latents (everything after them reads what a decision
+// covered), so when every frame's context is real (not low-latency mode) the frames wait
+// until a decision can be made and are encoded then in one product: encoding a frame as it
+// arrives reads the whole encoder (1 MB) for one row. The latents and the order of the
+// per-latent steps below are the same either way.
 void EncodeAvailable(State& s) {
   const long ready = s.finished ? s.pose.end() : s.pose.end() - s.encoder_reach;
   const long first = s.latent.end();
-  if (ready <= first) return;
   const int pad = s.model->weights.kernel / 2;
+  const bool guesses = !s.finished && s.encoder_reach < pad;
+  if (ready <= first || (!s.finished && !guesses && ready < NextDecisionLatents(s))) {
+    EncodeMirrorMeans(s);
+    return;
+  }
   // Frames before the stream's start and after its end are zero (normalised), as offline;
   // frames not arrived yet are the newest repeated (low latency only).
   const long from = std::max(0L, first - pad);
-  const RowMatrixXf context = Context(s.pose, from, ready + pad, !s.finished && s.encoder_reach < pad);
+  const RowMatrixXf context = Context(s.pose, from, ready + pad, guesses);
   const RowMatrixXf z = EncodeWindow(s.model->weights, context, static_cast<int>(first - from), static_cast<int>(ready - first));
   // One latent at a time, each track deciding what it can after each: every decision sees
   // exactly the frames it needs, however the source was split into messages.
@@ -297,17 +306,24 @@ void EncodeAvailable(State& s) {
     s.latent_trailing_sum.push_back(previous + z.row(r));
     for (Track& t : s.tracks) AdvanceTrack(s, t);
   }
-  // The mirrored stream's mean, from blocks whose frames all have their encoder context.
+  EncodeMirrorMeans(s);
+}
+
+// The mirrored stream's mean, from blocks whose frames all have their encoder context.
+void EncodeMirrorMeans(State& s) {
+  const int pad = s.model->weights.kernel / 2;
   while (s.mirror_next + kMirrorBlock + pad <= s.mirrored_pose.end() ||
          (s.finished && s.mirror_next < s.mirrored_pose.end())) {
     const long block_end = std::min(s.mirror_next + kMirrorBlock, s.mirrored_pose.end());
     const long block_from = std::max(0L, s.mirror_next - pad);
     const RowMatrixXf m = Context(s.mirrored_pose, block_from, block_end + pad, false);
-    for (long f = s.mirror_next; f < block_end; f += kMirrorStride) {
+    const int count = static_cast<int>((block_end - s.mirror_next + kMirrorStride - 1) / kMirrorStride);
+    const RowMatrixXf z =
+        EncodeWindow(s.model->weights, m, static_cast<int>(s.mirror_next - block_from), count, kMirrorStride);
+    for (int r = 0; r < count; ++r) {
       const Eigen::RowVectorXd previous =
           s.mirror_prefix.size() ? s.mirror_prefix[s.mirror_prefix.end() - 1] : Eigen::RowVectorXd::Zero(s.sum.size());
-      s.mirror_prefix.push_back(
-          previous + EncodeWindow(s.model->weights, m, static_cast<int>(f - block_from), 1).row(0).cast<double>());
+      s.mirror_prefix.push_back(previous + z.row(r).cast<double>());
     }
     s.mirror_next = block_end;
   }
@@ -331,13 +347,7 @@ double RecentCadence(const State& s, long last) {
   const int end = static_cast<int>(std::min<long>(s.recent.num_frames, last + 1 - recent_first));
   const int begin = std::max(0, end - static_cast<int>(kCadenceWindowSeconds * s.fps));
   if (end - begin < kCadenceMinimumSeconds * s.fps) return 0;
-  Clip window = RestClip(s.recent.skeleton, end - begin, s.fps);
-  for (int f = begin; f < end; ++f)
-    for (int j = 0; j < window.num_joints(); ++j) {
-      window.rotation(f - begin, j) = s.recent.rotation(f, j);
-      window.translation(f - begin, j) = s.recent.translation(f, j);
-    }
-  return Cadence(*s.layout, window);
+  return Cadence(*s.layout, SubClip(s.recent, begin, end));
 }
 
 // Decides every patch of a track that the available latents allow, with their seams, and

@@ -55,9 +55,10 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x);
 // callers that need only that (the converter's symmetric mean).
 Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride);
 
-// Rows [first, first + count) of Encode(w, x), computed from their own windows only (rows
-// outside x count as zero, as in Encode): what a stream needs as frames arrive.
-RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count);
+// Rows first, first + stride, ... (count of them) of Encode(w, x), computed from their own
+// windows only (rows outside x count as zero, as in Encode): what a stream needs as frames
+// arrive.
+RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count, int stride = 1);
 
 // The decoder's flipped, transposed kernel (kernel * hidden x pose_dim), prepared once for
 // DecodeWindow.

@@ -35,6 +35,9 @@ struct Clip {
 // A clip with `frames` frames of the rest pose (identity rotations, offsets as translations).
 Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate);
 
+// Frames [from, to) of `clip` (0 <= from <= to <= clip.num_frames).
+Clip SubClip(const Clip& clip, int from, int to);
+
 // The skeleton a BVH hierarchy describes (names, parents, offsets, End Sites).
 Skeleton SkeletonFromBvh(const Bvh& bvh);
 

@@ -31,6 +31,11 @@ struct Features {
 // rate; the error names the joints that differ, or the two frame rates.
 absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& clip);
 
+// The same for a clip that continues another: each exp-map starts next to `previous_pose`
+// (the pose row of the frame before the clip; empty: the principal branch, as above), so
+// features appended chunk by chunk are those of the whole clip.
+absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& clip, const Eigen::RowVectorXf& previous_pose);
+
 // The clip the features describe, on the layout's skeleton: the inverse of ToFeatures to
 // float precision. Joints that are not features keep their rest rotation and offset.
 Clip ToClip(const FeatureLayout& layout, const Features& features);
