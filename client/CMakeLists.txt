@@ -2,6 +2,7 @@
 # motionstyle-client command line with the load test.
 add_library(motionstyle_client STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/src/client.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/async_stylize_stream.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/channel_frames.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/latency_stats.cc)
 target_include_directories(motionstyle_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

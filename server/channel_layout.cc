@@ -111,30 +111,36 @@ int ChannelsPerFrame(const Bvh& layout) {
 }
 
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames) {
-  const int per_frame = ChannelsPerFrame(layout);
+  return FrameDecoder(layout, frame_rate).Decode(frames);
+}
+
+FrameDecoder::FrameDecoder(Bvh layout, double frame_rate) : bvh_(std::move(layout)), per_frame_(ChannelsPerFrame(bvh_)) {
+  bvh_.frame_time = 1 / frame_rate;
+}
+
+absl::StatusOr<Clip> FrameDecoder::Decode(const v1::Frames& frames) {
+  const int per_frame = per_frame_;
   const long values = frames.values_size();
   const long count = frames.count() > 0 ? frames.count() : (values + per_frame - 1) / per_frame;
   if (values != count * per_frame || values == 0)
     return absl::InvalidArgumentError(absl::StrCat(
-        "frames: expected ", per_frame, " values per frame (", layout.joints.size(), " joints, ", per_frame,
+        "frames: expected ", per_frame, " values per frame (", bvh_.joints.size(), " joints, ", per_frame,
         " channels), got ", values, " values for ", count, count == 1 ? " frame" : " frames"));
-  Bvh bvh = layout;
-  bvh.frame_time = 1 / frame_rate;
-  bvh.motion.resize(count, per_frame);
+  bvh_.motion.resize(count, per_frame);
   for (long i = 0; i < values; ++i) {
     const double v = frames.values(static_cast<int>(i));
     if (!std::isfinite(v)) {
       const long column = i % per_frame;
       long joint = 0;
-      while (column >= bvh.first_channel(static_cast<int>(joint) + 1)) ++joint;
-      const Channel channel = bvh.joints[joint].channels[column - bvh.first_channel(static_cast<int>(joint))];
+      while (column >= bvh_.first_channel(static_cast<int>(joint) + 1)) ++joint;
+      const Channel channel = bvh_.joints[joint].channels[column - bvh_.first_channel(static_cast<int>(joint))];
       return absl::InvalidArgumentError(absl::StrCat("frames: value ", i, " (frame ", i / per_frame, ", joint '",
-                                                     bvh.joints[joint].name, "' ", std::string(ChannelName(channel)), ") is ", v,
+                                                     bvh_.joints[joint].name, "' ", std::string(ChannelName(channel)), ") is ", v,
                                                      ": values must be finite"));
     }
-    bvh.motion(i / per_frame, i % per_frame) = v;
+    bvh_.motion(i / per_frame, i % per_frame) = v;
   }
-  return ClipFromBvh(bvh);
+  return ClipFromBvh(bvh_);
 }
 
 FrameEncoder::FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate)

@@ -44,6 +44,17 @@ int ChannelsPerFrame(const Bvh& layout);
 // ClipFromBvh refuses.
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames);
 
+// ClipFromFrames for one stream's messages: the layout is copied once, not per message.
+class FrameDecoder {
+ public:
+  FrameDecoder(Bvh layout, double frame_rate);
+  absl::StatusOr<Clip> Decode(const v1::Frames& frames);
+
+ private:
+  Bvh bvh_;  // the layout; its motion holds the message being decoded
+  int per_frame_;
+};
+
 // Converts stylised frames to channel values in a stream's layout. Keeps the last frame it
 // converted so that Euler angles stay continuous from one batch to the next (BvhFromClip is
 // continuous within one call only).

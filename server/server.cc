@@ -73,10 +73,10 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
   builder.AddListeningPort(config.listen, *credentials, &s->port_);
   builder.RegisterService(s->service_.get());
   builder.SetMaxReceiveMessageSize(config.service.max_message_bytes);
-  // Each stream holds a thread; leave room for the unary RPCs and the health checks so
-  // that the stream limit, not the thread pool, is what refuses a stream.
+  // The synchronous pool serves the unary RPCs and the health checks; streams hold no
+  // thread (the callback API), so the stream limit, not this pool, is what refuses a stream.
   grpc::ResourceQuota quota("motionstyle");
-  quota.SetMaxThreads(config.service.max_streams + 32);
+  quota.SetMaxThreads(32);
   builder.SetResourceQuota(quota);
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0)

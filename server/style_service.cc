@@ -85,7 +85,7 @@ class ArrivalLog {
 // and the request counter.
 class StyleServiceImpl::RpcScope {
  public:
-  RpcScope(const StyleServiceImpl& service, const char* method, const grpc::ServerContext& context)
+  RpcScope(const StyleServiceImpl& service, const char* method, const grpc::ServerContextBase& context)
       : service_(service), method_(method), context_(context), start_(Now()) {}
 
   Status Finish(Status status) {
@@ -106,7 +106,7 @@ class StyleServiceImpl::RpcScope {
  private:
   const StyleServiceImpl& service_;
   const std::string method_;
-  const grpc::ServerContext& context_;
+  const grpc::ServerContextBase& context_;
   const double start_;
   std::vector<LogField> extra_;
 };
@@ -141,6 +141,7 @@ struct StyleServiceImpl::Stream {
   std::shared_ptr<const StoredStyle> source_prior;
   std::unique_ptr<StreamStylizer> stylizer;
   Bvh layout;
+  std::unique_ptr<FrameDecoder> decoder;
   std::unique_ptr<FrameEncoder> encoder;
   ArrivalLog arrivals;
   double frame_rate = 30;
@@ -161,7 +162,7 @@ StyleServiceImpl::StyleServiceImpl(const Model& model, StyleStore* store, Metric
   Eigen::setNbThreads(1);
 }
 
-Status StyleServiceImpl::Authorize(const grpc::ServerContext& context) const {
+Status StyleServiceImpl::Authorize(const grpc::ServerContextBase& context) const {
   if (options_.auth_token.empty()) return Status::OK;
   const auto& metadata = context.client_metadata();
   auto it = metadata.find("authorization");
@@ -278,46 +279,40 @@ Status StyleServiceImpl::DeleteStyle(grpc::ServerContext* context, const v1::Del
   return scope.Finish(Status::OK);
 }
 
-Status StyleServiceImpl::Stylize(grpc::ServerContext* context,
-                                 grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream) {
-  RpcScope scope(*this, "Stylize", *context);
-  if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
-  StreamSlot slot(*this);
-  if (!slot.acquired())
-    return scope.Finish(Status(StatusCode::RESOURCE_EXHAUSTED,
-                               absl::StrCat("the server is at its limit of ", options_.max_streams,
-                                            " concurrent streams: retry later or on another replica")));
-  // This thread's OpenMP regions (the engine parallelises some loops) run on it alone.
-  omp_set_num_threads(1);
-  return scope.Finish(DoStylize(context, stream));
-}
+// One Stylize stream: read the config, then one message at a time (frames or a control),
+// answer, read the next; the half-close flushes the tail. gRPC runs these reactions on its
+// threads, one at a time per stream; at most one read or write is outstanding, and every
+// way out goes through End, once.
+class StyleServiceImpl::StylizeReactor final
+    : public grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse> {
+ public:
+  StylizeReactor(StyleServiceImpl& service, grpc::CallbackServerContext* context)
+      : service_(service), context_(context), scope_(service, "Stylize", *context), slot_(service) {
+    if (Status auth = service_.Authorize(*context_); !auth.ok()) {
+      End(auth);
+    } else if (!slot_.acquired()) {
+      End(Status(StatusCode::RESOURCE_EXHAUSTED,
+                 absl::StrCat("the server is at its limit of ", service_.options_.max_streams,
+                              " concurrent streams: retry later or on another replica")));
+    } else {
+      StartRead(&request_);
+    }
+  }
 
-Status StyleServiceImpl::DoStylize(grpc::ServerContext* context,
-                                   grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer) {
-  v1::StylizeRequest request;
-  if (!writer->Read(&request))
-    return context->IsCancelled() ? Status(StatusCode::CANCELLED, "the client went away") : Status::OK;
-  if (!request.has_config()) return Invalid("the first message must be a config");
-  Stream stream;
-  if (Status opened = OpenStream(request.config(), &stream); !opened.ok()) return opened;
-
-  v1::StylizeResponse response;
-  response.mutable_started()->set_lookahead_frames(stream.lookahead);
-  response.mutable_started()->set_model_id(model_.id);
-  if (!writer->Write(response)) return Status(StatusCode::CANCELLED, "the client went away");
-
-  // One message at a time: while this thread works, gRPC stops reading from the socket
-  // once its window fills, which is what slows a client that sends too fast.
-  while (writer->Read(&request)) {
-    if (context->IsCancelled()) break;
-    response.Clear();
+  void OnReadDone(bool ok) override {
+    // This thread's OpenMP regions (the engine parallelises some loops) run on it alone:
+    // parallelism comes from the streams.
+    omp_set_num_threads(1);
+    if (!ok) return HalfClosed();
+    if (!opened_) return Open();
+    response_.Clear();
     Status status;
-    switch (request.message_case()) {
+    switch (request_.message_case()) {
       case v1::StylizeRequest::kFrames:
-        status = PushFrames(request.frames(), &stream, &response);
+        status = service_.PushFrames(request_.frames(), &stream_, &response_);
         break;
       case v1::StylizeRequest::kControl:
-        status = ApplyControl(request.control(), &stream);
+        status = service_.ApplyControl(request_.control(), &stream_);
         break;
       case v1::StylizeRequest::kConfig:
         status = Invalid("a config may only be the first message of a stream");
@@ -325,20 +320,74 @@ Status StyleServiceImpl::DoStylize(grpc::ServerContext* context,
       default:
         status = Invalid("empty message: expected frames or a control");
     }
-    if (!status.ok()) return status;
-    if (Status sent = Send(context, writer, &stream, &response); !sent.ok()) return sent;
+    if (!status.ok()) return End(status);
+    if (response_.frames_size() == 0) return StartRead(&request_);
+    service_.ObserveSent(stream_, response_);
+    StartWrite(&response_);
   }
-  if (context->IsCancelled()) return Status(StatusCode::CANCELLED, "the client cancelled or its deadline passed");
 
-  // Half-close: the tail.
-  stream.flush_time = Now();
-  std::vector<StreamFrame> tail;
-  stream.stylizer->Finish(&tail);
-  response.Clear();
-  if (absl::Status encoded = stream.encoder->Encode(tail, response.mutable_frames()); !encoded.ok())
-    return FromAbsl(encoded);
-  for (v1::OutputFrame& frame : *response.mutable_frames()) frame.set_released_by_frame(-1);
-  return Send(context, writer, &stream, &response);
+  void OnWriteDone(bool ok) override {
+    if (!ok)
+      return End(Status(StatusCode::CANCELLED, context_->IsCancelled() ? "the client cancelled or its deadline passed"
+                                                                       : "the client went away"));
+    if (flushed_) return End(Status::OK);
+    StartRead(&request_);
+  }
+
+  // A cancelled call (the client, or its deadline) fails the outstanding read or write,
+  // whose reaction ends the stream: no work continues for a client that is gone.
+  void OnCancel() override {}
+
+  void OnDone() override { delete this; }
+
+ private:
+  void Open() {
+    if (!request_.has_config()) return End(Invalid("the first message must be a config"));
+    if (Status opened = service_.OpenStream(request_.config(), &stream_); !opened.ok()) return End(opened);
+    opened_ = true;
+    response_.Clear();
+    response_.mutable_started()->set_lookahead_frames(stream_.lookahead);
+    response_.mutable_started()->set_model_id(service_.model_.id);
+    StartWrite(&response_);
+  }
+
+  // The client half-closed (or the call ended): flush the tail.
+  void HalfClosed() {
+    if (context_->IsCancelled())
+      return End(Status(StatusCode::CANCELLED, "the client cancelled or its deadline passed"));
+    if (!opened_) return End(Status::OK);
+    stream_.flush_time = Now();
+    std::vector<StreamFrame> tail;
+    stream_.stylizer->Finish(&tail);
+    response_.Clear();
+    if (absl::Status encoded = stream_.encoder->Encode(tail, response_.mutable_frames()); !encoded.ok())
+      return End(FromAbsl(encoded));
+    for (v1::OutputFrame& frame : *response_.mutable_frames()) frame.set_released_by_frame(-1);
+    if (response_.frames_size() == 0) return End(Status::OK);
+    service_.ObserveSent(stream_, response_);
+    flushed_ = true;
+    StartWrite(&response_);
+  }
+
+  void End(Status status) {
+    if (ended_) return;
+    ended_ = true;
+    Finish(scope_.Finish(std::move(status)));
+  }
+
+  StyleServiceImpl& service_;
+  grpc::CallbackServerContext* const context_;
+  RpcScope scope_;
+  StreamSlot slot_;
+  Stream stream_;
+  v1::StylizeRequest request_;
+  v1::StylizeResponse response_;
+  bool opened_ = false, flushed_ = false, ended_ = false;
+};
+
+grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse>* StyleServiceImpl::Stylize(
+    grpc::CallbackServerContext* context) {
+  return new StylizeReactor(*this, context);
 }
 
 Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* stream) {
@@ -384,6 +433,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
+  stream->decoder = std::make_unique<FrameDecoder>(stream->layout, stream->frame_rate);
   stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout, stream->frame_rate);
   return Status::OK;
 }
@@ -393,7 +443,7 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   if (frames.count() > options_.max_frames_per_message)
     return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", frames.count(), " frames, at most ",
                                                              options_.max_frames_per_message));
-  auto clip = ClipFromFrames(stream->layout, stream->frame_rate, frames);
+  auto clip = stream->decoder->Decode(frames);
   if (!clip.ok()) return FromAbsl(clip.status());
   if (clip->num_frames > options_.max_frames_per_message)
     return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", clip->num_frames,
@@ -438,23 +488,16 @@ Status StyleServiceImpl::ApplyControl(const v1::Control& control, Stream* stream
   }
 }
 
-Status StyleServiceImpl::Send(grpc::ServerContext* context,
-                              grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer, Stream* stream,
-                              v1::StylizeResponse* response) {
-  if (response->frames_size() == 0) return Status::OK;
-  if (context->IsCancelled()) return Status(StatusCode::CANCELLED, "the client cancelled or its deadline passed");
+void StyleServiceImpl::ObserveSent(const Stream& stream, const v1::StylizeResponse& response) const {
+  if (metrics_ == nullptr) return;
   const double now = Now();
-  if (metrics_ != nullptr) {
-    for (const v1::OutputFrame& frame : response->frames()) {
-      // From the arrival of the input frame that released this output (the half-close for the tail).
-      const double depends_on = frame.released_by_frame() < 0 ? stream->flush_time
-                                                               : stream->arrivals.At(frame.released_by_frame());
-      metrics_->ObserveFrameLatency(std::max(0.0, now - depends_on));
-    }
-    metrics_->CountFrames(response->frames_size());
+  for (const v1::OutputFrame& frame : response.frames()) {
+    // From the arrival of the input frame that released this output (the half-close for the tail).
+    const double depends_on =
+        frame.released_by_frame() < 0 ? stream.flush_time : stream.arrivals.At(frame.released_by_frame());
+    metrics_->ObserveFrameLatency(std::max(0.0, now - depends_on));
   }
-  if (!writer->Write(*response)) return Status(StatusCode::CANCELLED, "the client went away");
-  return Status::OK;
+  metrics_->CountFrames(response.frames_size());
 }
 
 }  // namespace motionstyle::server

@@ -1,8 +1,10 @@
-// The motionstyle.v1.StyleService implementation on gRPC's synchronous API: each RPC runs
-// on a gRPC thread, each Stylize stream holds one thread for its lifetime and reads one
-// message at a time, so HTTP/2 flow control slows a client that sends faster than the
-// server stylises instead of requests piling up in memory. Parallelism comes from
-// concurrent streams, one core each.
+// The motionstyle.v1.StyleService implementation. The unary RPCs use gRPC's synchronous
+// API. Stylize streams use its callback API: a stream is a reactor that gRPC's own threads
+// run when a message arrives or a write completes, so no thread waits per stream (64
+// streams on two cores would otherwise be 64 threads handing every message over). A
+// stream reads one message at a time and reads the next only after its answer is written,
+// so HTTP/2 flow control slows a client that sends faster than the server stylises instead
+// of requests piling up in memory. Parallelism comes from concurrent streams.
 #pragma once
 
 #include <atomic>
@@ -39,7 +41,7 @@ struct ServiceOptions {
   std::string auth_token;
 };
 
-class StyleServiceImpl final : public v1::StyleService::Service {
+class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Stylize<v1::StyleService::Service> {
  public:
   // `model`, `store` and `metrics` must outlive the service.
   StyleServiceImpl(const Model& model, StyleStore* store, Metrics* metrics, ServiceOptions options);
@@ -54,26 +56,23 @@ class StyleServiceImpl final : public v1::StyleService::Service {
                         v1::StyleInfo* response) override;
   grpc::Status DeleteStyle(grpc::ServerContext* context, const v1::DeleteStyleRequest* request,
                            v1::DeleteStyleResponse* response) override;
-  grpc::Status Stylize(grpc::ServerContext* context,
-                       grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream) override;
+  grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse>* Stylize(grpc::CallbackServerContext* context) override;
 
   int active_streams() const { return active_streams_.load(); }
 
  private:
   class RpcScope;
   class StreamSlot;
+  class StylizeReactor;
   struct Stream;
 
-  grpc::Status Authorize(const grpc::ServerContext& context) const;
+  grpc::Status Authorize(const grpc::ServerContextBase& context) const;
   grpc::Status DoRegisterStyle(const v1::RegisterStyleRequest& request, v1::StyleInfo* response);
-  grpc::Status DoStylize(grpc::ServerContext* context,
-                         grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* stream);
   grpc::Status OpenStream(const v1::StylizeConfig& config, Stream* stream);
   grpc::Status PushFrames(const v1::Frames& frames, Stream* stream, v1::StylizeResponse* response);
   grpc::Status ApplyControl(const v1::Control& control, Stream* stream);
-  grpc::Status Send(grpc::ServerContext* context,
-                    grpc::ServerReaderWriter<v1::StylizeResponse, v1::StylizeRequest>* writer, Stream* stream,
-                    v1::StylizeResponse* response);
+  // Latency metrics of the output frames about to be sent.
+  void ObserveSent(const Stream& stream, const v1::StylizeResponse& response) const;
 
   const Model& model_;
   StyleStore* const store_;

@@ -1,7 +1,6 @@
 #include "loadtest.h"
 
 #include <algorithm>
-#include <atomic>
 #include <condition_variable>
 #include <cmath>
 #include <cstdio>
@@ -11,27 +10,17 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_format.h"
+#include "motionstyle/async_stylize_stream.h"
 
 namespace motionstyle::cli {
 namespace {
 
-struct StreamTally {
-  std::int64_t sent = 0, received = 0, opened = 0;
-  int lookahead = 0;
-  std::vector<double> latency_ms;
-  std::map<std::string, std::int64_t> errors;
-};
-
-// Send times of the frames of one stream, indexed by the stream's frame number.
+// Send times of the frames of one stream session, indexed by the session's frame number.
 class SendTimes {
  public:
-  void Add(Clock::time_point t, int count) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    times_.insert(times_.end(), count, t);
-  }
+  void Add(Clock::time_point t, int count) { times_.insert(times_.end(), count, t); }
   // Send time of frame `index`, clamped to the frames sent; false when none was sent.
   bool Get(std::int64_t index, Clock::time_point* t) {
-    std::lock_guard<std::mutex> lock(mutex_);
     if (times_.empty()) return false;
     index = std::clamp<std::int64_t>(index, base_, base_ + static_cast<std::int64_t>(times_.size()) - 1);
     *t = times_[index - base_];
@@ -45,143 +34,227 @@ class SendTimes {
   }
 
  private:
-  std::mutex mutex_;
   std::deque<Clock::time_point> times_;
   std::int64_t base_ = 0;
 };
 
-void RunStream(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options, int which,
-               Clock::time_point end, StreamTally* tally) {
-  v1::StylizeConfig config = options.config;
-  config.clear_styles();
-  const std::string& style_id = options.style_ids[which % options.style_ids.size()];
-  v1::WeightedStyle* style = config.add_styles();
-  style->set_style_id(style_id);
-  style->set_weight(1);
-  const int channels = clip.num_channels();
-  const int n = clip.num_frames();
-  bool recovered = false;
+// One of the test's streams: the session open now (a stream that fails is reopened) and what
+// all its sessions added up to. gRPC's callback threads and the pacing thread share it.
+struct LoadStream {
+  std::mutex mutex;
+  std::string style_id;
+  std::shared_ptr<AsyncStylizeStream> stream;
+  // The session.
+  Clock::time_point start;
+  SendTimes send_times;
+  std::int64_t sent = 0;      // frames
+  std::int64_t consumed = -1;  // last input frame an output depended on
+  int lookahead = -1;
+  bool open = false, recovered = false;
+  absl::Status status;
+  // Totals.
+  std::int64_t total_sent = 0, received = 0, opened = 0;
+  int last_lookahead = 0;
+  std::vector<double> latency_ms;
+  std::map<std::string, std::int64_t> errors;
+};
 
-  while (Clock::now() < end) {
-    std::unique_ptr<StylizeStream> stream = client.OpenStream();
-    ++tally->opened;
-    SendTimes send_times;
-    std::atomic<int> lookahead{-1};
-    std::int64_t sent = 0;
-    // Closed loop when not real time: the writer stays at most `window` frames ahead of the
-    // last input frame an output depended on, so latency is processing, not a queue that
-    // the transport's buffers would let grow for seconds.
-    std::mutex progress_mutex;
-    std::condition_variable progress_changed;
-    std::int64_t consumed = -1;
-    bool reader_done = false;
-    std::thread writer([&] {
-      if (!stream->Start(config)) return;
-      const int batch = options.realtime ? 1 : std::max(1, options.frames_per_message);
-      std::vector<double> buffer(static_cast<std::size_t>(batch) * channels);
-      const Clock::time_point start = Clock::now();
-      while (true) {
-        if (options.realtime) {
-          const auto due = start + std::chrono::duration_cast<Clock::duration>(
-                                       std::chrono::duration<double>(sent / frame_rate));
-          if (due >= end) break;
-          std::this_thread::sleep_until(due);
-        } else {
-          std::unique_lock<std::mutex> lock(progress_mutex);
-          const auto ready = [&] {
-            if (reader_done) return true;
-            if (lookahead.load() < 0) return false;
-            const std::int64_t window = options.max_in_flight_frames > 0 ? options.max_in_flight_frames
-                                                                       : lookahead.load() + 4 * batch;
-            return sent - 1 - consumed <= window;
-          };
-          progress_changed.wait_until(lock, end, ready);
-          if (reader_done || Clock::now() >= end) break;
-        }
-        for (int k = 0; k < batch; ++k) {
-          const double* row = clip.motion.data() + static_cast<std::size_t>((sent + k) % n) * channels;
-          std::copy(row, row + channels, buffer.data() + static_cast<std::size_t>(k) * channels);
-        }
-        send_times.Add(Clock::now(), batch);
-        if (!stream->Write(buffer.data(), batch, channels)) return;
-        sent += batch;
-      }
-      stream->WritesDone();
-    });
-    v1::StylizeResponse response;
-    while (stream->Read(&response)) {
-      const Clock::time_point now = Clock::now();
-      if (response.has_started()) lookahead = response.started().lookahead_frames();
-      std::int64_t last_depends = -1;
-      for (const v1::OutputFrame& frame : response.frames()) {
-        // The input frame whose arrival released this output (the server says which). The
-        // tail a half-close releases is not a live frame's latency and is not timed.
-        const std::int64_t depends = frame.released_by_frame();
-        Clock::time_point t;
-        if (depends >= 0 && send_times.Get(depends, &t)) {
-          tally->latency_ms.push_back(std::chrono::duration<double, std::milli>(now - t).count());
-        }
-        last_depends = std::max(last_depends, depends);
-        ++tally->received;
-      }
-      {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        consumed = std::max(consumed, last_depends);
-      }
-      progress_changed.notify_one();
-    }
-    {
-      std::lock_guard<std::mutex> lock(progress_mutex);
-      reader_done = true;
-    }
-    progress_changed.notify_one();
-    writer.join();
-    tally->sent += sent;
-    if (lookahead >= 0) tally->lookahead = lookahead;
-    absl::Status status = stream->Finish();
-    if (status.ok()) continue;
-    ++tally->errors[absl::StatusCodeToString(status.code())];
-    // A replica that lacks the style: register it there and go on (once per stream).
-    if (!recovered && client.RecoverNotFound(status, {style_id})) {
-      recovered = true;
-      continue;
-    }
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // no hot loop on a failing server
+// Drives every stream of a load test from one pacing thread over gRPC's callback API, so the
+// load generator's own threads are not what the latency measures: in real time each stream
+// sends one frame per message at the frame rate; otherwise each stays at most a window of
+// frames ahead of the last input frame an output depended on (closed loop), so latency is
+// processing, not a queue that the transport's buffers would let grow for seconds.
+class LoadTest {
+ public:
+  LoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options)
+      : client_(client), clip_(clip), frame_rate_(frame_rate), options_(options), streams_(options.streams) {
+    for (int i = 0; i < options.streams; ++i)
+      streams_[i].style_id = options.style_ids[i % options.style_ids.size()];
   }
-}
+
+  void Run(Clock::time_point end) {
+    end_ = end;
+    std::vector<Clock::time_point> reopen_at;
+    const Clock::time_point start = Clock::now();
+    for (std::size_t i = 0; i < streams_.size(); ++i)
+      reopen_at.push_back(start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                                      options_.ramp_seconds * static_cast<double>(i) / streams_.size())));
+    while (Clock::now() < end) {
+      Clock::time_point wake = std::min(end, Clock::now() + std::chrono::milliseconds(10));
+      for (std::size_t i = 0; i < streams_.size(); ++i) {
+        LoadStream& s = streams_[i];
+        std::unique_lock<std::mutex> lock(s.mutex);
+        if (!s.open && s.stream == nullptr) {
+          if (Clock::now() >= reopen_at[i]) {
+            lock.unlock();
+            Open(s);
+          }
+          continue;
+        }
+        if (!s.open) {  // the session ended before the test did
+          std::shared_ptr<AsyncStylizeStream> ended = std::move(s.stream);
+          const absl::Status status = s.status;
+          lock.unlock();
+          // A replica that lacks the style: register it there and go on (once per stream).
+          if (!s.recovered && client_.RecoverNotFound(status, {s.style_id})) {
+            s.recovered = true;
+            reopen_at[i] = Clock::now();
+          } else {
+            reopen_at[i] = Clock::now() + std::chrono::milliseconds(100);  // no hot loop on a failing server
+          }
+          continue;
+        }
+        if (options_.realtime) wake = std::min(wake, SendDue(s));
+      }
+      std::this_thread::sleep_until(wake);
+    }
+    for (LoadStream& s : streams_) {
+      std::lock_guard<std::mutex> lock(s.mutex);
+      if (s.open) s.stream->WritesDone();
+    }
+    std::unique_lock<std::mutex> lock(done_mutex_);
+    done_changed_.wait(lock, [&] { return open_count_ == 0; });
+  }
+
+  LoadTestReport Report(double elapsed) {
+    LoadTestReport report;
+    report.streams = options_.streams;
+    report.realtime = options_.realtime;
+    report.duration_seconds = elapsed;
+    std::vector<double> latency;
+    for (LoadStream& t : streams_) {
+      report.frames_sent += t.total_sent;
+      report.frames_received += t.received;
+      report.streams_opened += t.opened;
+      report.lookahead_frames = std::max(report.lookahead_frames, t.last_lookahead);
+      latency.insert(latency.end(), t.latency_ms.begin(), t.latency_ms.end());
+      for (const auto& [code, count] : t.errors) report.errors[code] += count;
+    }
+    report.frames_per_second = elapsed > 0 ? report.frames_received / elapsed : 0;
+    report.latency = Summarize(latency);
+    report.lookahead_ms = report.lookahead_frames * 1000.0 / frame_rate_;
+    return report;
+  }
+
+ private:
+  void Open(LoadStream& s) {
+    v1::StylizeConfig config = options_.config;
+    config.clear_styles();
+    v1::WeightedStyle* style = config.add_styles();
+    style->set_style_id(s.style_id);
+    style->set_weight(1);
+    {
+      std::lock_guard<std::mutex> lock(done_mutex_);
+      ++open_count_;
+    }
+    std::lock_guard<std::mutex> lock(s.mutex);
+    s.start = Clock::now();
+    s.send_times = SendTimes();
+    s.sent = 0;
+    s.consumed = -1;
+    s.lookahead = -1;
+    s.open = true;
+    ++s.opened;
+    // The callbacks take the stream's lock; StartAsyncStream calls none of them itself.
+    s.stream = client_.StartAsyncStream(
+        config, {[this, &s](const v1::StylizeResponse& r) { OnResponse(s, r); },
+                 [this, &s](const absl::Status& status) { OnDone(s, status); }});
+  }
+
+  // Real time: sends the frames that are due; returns when the next one is.
+  Clock::time_point SendDue(LoadStream& s) {
+    while (true) {
+      const Clock::time_point due =
+          s.start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s.sent / frame_rate_));
+      if (due >= end_) return end_;
+      if (due > Clock::now()) return due;
+      if (!Send(s, 1)) return end_;
+    }
+  }
+
+  // Sends the next `count` frames of the looped clip (lock held).
+  bool Send(LoadStream& s, int count) {
+    const int channels = clip_.num_channels(), n = clip_.num_frames();
+    v1::StylizeRequest request;
+    v1::Frames* frames = request.mutable_frames();
+    frames->set_count(count);
+    for (int k = 0; k < count; ++k) {
+      const double* row = clip_.motion.data() + static_cast<std::size_t>((s.sent + k) % n) * channels;
+      for (int c = 0; c < channels; ++c) frames->add_values(row[c]);
+    }
+    s.send_times.Add(Clock::now(), count);
+    if (!s.stream->Write(std::move(request))) return false;
+    s.sent += count;
+    s.total_sent += count;
+    return true;
+  }
+
+  // Closed loop (not real time): sends while the stream is within its window (lock held).
+  void FillWindow(LoadStream& s) {
+    if (options_.realtime || s.lookahead < 0) return;
+    if (Clock::now() >= end_) {
+      s.stream->WritesDone();
+      return;
+    }
+    const int batch = std::max(1, options_.frames_per_message);
+    const std::int64_t window =
+        options_.max_in_flight_frames > 0 ? options_.max_in_flight_frames : s.lookahead + 4 * batch;
+    while (s.sent - 1 - s.consumed <= window)
+      if (!Send(s, batch)) return;
+  }
+
+  void OnResponse(LoadStream& s, const v1::StylizeResponse& response) {
+    const Clock::time_point now = Clock::now();
+    std::lock_guard<std::mutex> lock(s.mutex);
+    if (response.has_started()) {
+      s.lookahead = response.started().lookahead_frames();
+      s.last_lookahead = s.lookahead;
+    }
+    for (const v1::OutputFrame& frame : response.frames()) {
+      // The input frame whose arrival released this output (the server says which). The
+      // tail a half-close releases is not a live frame's latency and is not timed.
+      const std::int64_t depends = frame.released_by_frame();
+      Clock::time_point t;
+      if (depends >= 0 && s.send_times.Get(depends, &t))
+        s.latency_ms.push_back(std::chrono::duration<double, std::milli>(now - t).count());
+      s.consumed = std::max(s.consumed, depends);
+      ++s.received;
+    }
+    FillWindow(s);
+  }
+
+  void OnDone(LoadStream& s, const absl::Status& status) {
+    {
+      std::lock_guard<std::mutex> lock(s.mutex);
+      s.open = false;
+      s.status = status;
+      if (!status.ok()) ++s.errors[absl::StatusCodeToString(status.code())];
+    }
+    std::lock_guard<std::mutex> lock(done_mutex_);
+    --open_count_;
+    done_changed_.notify_all();
+  }
+
+  Client& client_;
+  const Bvh& clip_;
+  const double frame_rate_;
+  const LoadTestOptions& options_;
+  std::vector<LoadStream> streams_;
+  Clock::time_point end_;
+  std::mutex done_mutex_;
+  std::condition_variable done_changed_;
+  int open_count_ = 0;
+};
 
 }  // namespace
 
 LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options) {
-  std::vector<StreamTally> tallies(options.streams);
   const Clock::time_point start = Clock::now();
   const Clock::time_point end =
       start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.duration_seconds));
-  std::vector<std::thread> threads;
-  for (int i = 0; i < options.streams; ++i) {
-    threads.emplace_back(RunStream, std::ref(client), std::cref(clip), frame_rate, std::cref(options), i, end,
-                         &tallies[i]);
-  }
-  for (std::thread& t : threads) t.join();
-  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
-
-  LoadTestReport report;
-  report.streams = options.streams;
-  report.realtime = options.realtime;
-  report.duration_seconds = elapsed;
-  std::vector<double> latency;
-  for (StreamTally& t : tallies) {
-    report.frames_sent += t.sent;
-    report.frames_received += t.received;
-    report.streams_opened += t.opened;
-    report.lookahead_frames = std::max(report.lookahead_frames, t.lookahead);
-    latency.insert(latency.end(), t.latency_ms.begin(), t.latency_ms.end());
-    for (const auto& [code, count] : t.errors) report.errors[code] += count;
-  }
-  report.frames_per_second = elapsed > 0 ? report.frames_received / elapsed : 0;
-  report.latency = Summarize(latency);
-  report.lookahead_ms = report.lookahead_frames * 1000.0 / frame_rate;
-  return report;
+  LoadTest test(client, clip, frame_rate, options);
+  test.Run(end);
+  return test.Report(std::chrono::duration<double>(Clock::now() - start).count());
 }
 
 std::string FormatReport(const LoadTestReport& r) {

@@ -24,6 +24,10 @@ namespace motionstyle::cli {
 struct LoadTestOptions {
   int streams = 1;
   double duration_seconds = 10;
+  // Stream i starts at i / streams of this (seconds). Real clients start independently; 64
+  // streams started together run in lockstep, every one deciding its patches on the same
+  // frame, which is a burst no independent set of clients produces.
+  double ramp_seconds = 1;
   // One frame per message at the model's frame rate; otherwise as fast as flow control
   // allows, `frames_per_message` frames per message.
   bool realtime = false;

@@ -130,11 +130,16 @@ int main(int argc, char** argv) {
                                   "N concurrent streams, each sending the input clip in a loop; prints a table "
                                   "and JSON.\nThe input is --in, or else the first --styles file.");
   int streams = 1, fpm = 8;
-  double duration = 10;
+  double duration = 10, ramp = 1;
   bool realtime = false, rigid = false, low_latency = false;
   std::string style_list, load_in, json_file;
   load->add_option("--streams", streams, "concurrent streams")->capture_default_str()->check(CLI::PositiveNumber);
   load->add_option("--duration", duration, "seconds")->capture_default_str()->check(CLI::PositiveNumber);
+  load->add_option("--ramp", ramp,
+                   "seconds over which the streams start, evenly spaced (independent clients are not in step; 0: "
+                   "all at once, in lockstep)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
   load->add_flag("--realtime", realtime, "one frame per message at the model's frame rate (else as fast as possible)");
   load->add_option("--frames-per-message", fpm, "frames per message when not --realtime")->capture_default_str()->check(CLI::PositiveNumber);
   load->add_option("--styles", style_list, "style ids or BVH files, comma-separated; stream i uses style i mod k")
@@ -265,6 +270,7 @@ int main(int argc, char** argv) {
     ms::cli::LoadTestOptions lt;
     lt.streams = streams;
     lt.duration_seconds = duration;
+    lt.ramp_seconds = ramp;
     lt.realtime = realtime;
     lt.frames_per_message = fpm;
     for (const std::string& ref : refs) {

@@ -253,6 +253,15 @@ absl::StatusOr<std::string> Client::ResolveStyle(const std::string& id_or_file) 
   return info->style_id();
 }
 
+std::shared_ptr<AsyncStylizeStream> Client::StartAsyncStream(const v1::StylizeConfig& config,
+                                                             AsyncStylizeStream::Callbacks callbacks) {
+  auto context = std::make_unique<grpc::ClientContext>();
+  Prepare(context.get());
+  std::shared_ptr<AsyncStylizeStream> stream(new AsyncStylizeStream(std::move(context), std::move(callbacks)));
+  stream->Start(stub_.get(), config, stream);
+  return stream;
+}
+
 std::unique_ptr<StylizeStream> Client::OpenStream() {
   std::unique_ptr<StylizeStream> stream(new StylizeStream());
   stream->context_ = std::make_unique<grpc::ClientContext>();

@@ -34,6 +34,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "motionstyle/async_stylize_stream.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
 
@@ -160,6 +161,9 @@ class Client {
 
   // A new, not yet started stream with this client's deadline and token.
   std::unique_ptr<StylizeStream> OpenStream();
+  // A started stream on gRPC's callback API (async_stylize_stream.h), `config` sent first.
+  std::shared_ptr<AsyncStylizeStream> StartAsyncStream(const v1::StylizeConfig& config,
+                                                       AsyncStylizeStream::Callbacks callbacks);
 
   // When `status` is NOT_FOUND, registers again every style among `style_ids` this client
   // registered before. True when at least one was re-registered (then retry the stream).
