@@ -111,12 +111,21 @@ int ChannelsPerFrame(const Bvh& layout) {
 }
 
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames) {
-  return FrameDecoder(layout, frame_rate).Decode(frames);
+  auto decoder = FrameDecoder::Create(layout, frame_rate);
+  if (!decoder.ok()) return decoder.status();
+  return decoder->Decode(frames);
 }
 
-FrameDecoder::FrameDecoder(Bvh layout, double frame_rate) : bvh_(std::move(layout)), per_frame_(ChannelsPerFrame(bvh_)) {
-  bvh_.frame_time = 1 / frame_rate;
+absl::StatusOr<FrameDecoder> FrameDecoder::Create(Bvh layout, double frame_rate) {
+  layout.frame_time = 1 / frame_rate;
+  layout.motion.setZero(1, ChannelsPerFrame(layout));
+  if (auto checked = ClipFromBvh(layout); !checked.ok()) return checked.status();
+  Skeleton skeleton = SkeletonFromBvh(layout);
+  return FrameDecoder(std::move(layout), std::move(skeleton));
 }
+
+FrameDecoder::FrameDecoder(Bvh layout, Skeleton skeleton)
+    : bvh_(std::move(layout)), skeleton_(std::move(skeleton)), per_frame_(ChannelsPerFrame(bvh_)) {}
 
 absl::StatusOr<Clip> FrameDecoder::Decode(const v1::Frames& frames) {
   const int per_frame = per_frame_;
@@ -140,7 +149,7 @@ absl::StatusOr<Clip> FrameDecoder::Decode(const v1::Frames& frames) {
     }
     bvh_.motion(i / per_frame, i % per_frame) = v;
   }
-  return ClipFromBvh(bvh_);
+  return ClipFromCheckedBvh(bvh_, skeleton_);
 }
 
 FrameEncoder::FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate)

@@ -44,14 +44,18 @@ int ChannelsPerFrame(const Bvh& layout);
 // ClipFromBvh refuses.
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames);
 
-// ClipFromFrames for one stream's messages: the layout is copied once, not per message.
+// ClipFromFrames for one stream's messages: the layout is copied and checked once, not per
+// message.
 class FrameDecoder {
  public:
-  FrameDecoder(Bvh layout, double frame_rate);
+  // INVALID_ARGUMENT for a layout ClipFromBvh refuses.
+  static absl::StatusOr<FrameDecoder> Create(Bvh layout, double frame_rate);
   absl::StatusOr<Clip> Decode(const v1::Frames& frames);
 
  private:
+  FrameDecoder(Bvh layout, Skeleton skeleton);
   Bvh bvh_;  // the layout; its motion holds the message being decoded
+  Skeleton skeleton_;
   int per_frame_;
 };
 

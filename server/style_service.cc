@@ -433,7 +433,9 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
-  stream->decoder = std::make_unique<FrameDecoder>(stream->layout, stream->frame_rate);
+  auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate);
+  if (!decoder.ok()) return FromAbsl(decoder.status());
+  stream->decoder = std::make_unique<FrameDecoder>(*std::move(decoder));
   stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout, stream->frame_rate);
   return Status::OK;
 }

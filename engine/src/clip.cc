@@ -312,8 +312,11 @@ Clip RestClip(const Skeleton& skeleton, int frames, double frame_rate) {
 absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh) {
   if (absl::Status status = CheckHierarchy(bvh); !status.ok()) return status;
   if (absl::Status status = CheckMotion(bvh); !status.ok()) return status;
+  return ClipFromCheckedBvh(bvh, SkeletonFromBvh(bvh));
+}
 
-  Clip clip = RestClip(SkeletonFromBvh(bvh), bvh.num_frames(), 1 / bvh.frame_time);
+Clip ClipFromCheckedBvh(const Bvh& bvh, const Skeleton& skeleton) {
+  Clip clip = RestClip(skeleton, bvh.num_frames(), 1 / bvh.frame_time);
   const std::vector<int> first = FirstChannels(bvh);
   for (int f = 0; f < clip.num_frames; ++f) {
     for (int j = 0; j < clip.num_joints(); ++j) {

@@ -50,6 +50,11 @@ Skeleton SkeletonFromBvh(const Bvh& bvh);
 // the motion, or a frame time that is not positive.
 absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh);
 
+// ClipFromBvh's conversion alone, for motion whose hierarchy and values were checked before
+// (a stream's frames in a layout checked when it opened): `skeleton` is SkeletonFromBvh(bvh),
+// the motion has TotalChannels columns of finite values and the frame time is positive.
+Clip ClipFromCheckedBvh(const Bvh& bvh, const Skeleton& skeleton);
+
 // BVH of `clip` with the channel layout of `layout` (same joint names and parents, in the same
 // order): Euler angles are decomposed in each joint's channel order, continuous over time;
 // offsets and End Sites come from clip.skeleton. A joint with rotation channels must have all
