@@ -24,7 +24,7 @@ namespace motionstyle::server {
 // Limits and policy of the service (reported in ModelInfo.limits).
 struct ServiceOptions {
   // Concurrent Stylize streams; one more is RESOURCE_EXHAUSTED. 64 is the load the issue
-  // sets (64 real-time streams on two cores); each stream costs one thread and a few MB.
+  // sets (64 real-time streams on two cores); each stream costs about 0.5 MB (no thread).
   int max_streams = 64;
   // Frames in one Frames message (more: RESOURCE_EXHAUSTED), about 34 s at 30 frames/s;
   // bounds the work and memory one message can ask for.

@@ -132,7 +132,7 @@ struct StreamStylizer::State {
   double fps = 30;
 
   // Source side, by source frame.
-  Clip recent;                       // the last frames as a clip (cadence, features' continuity)
+  Clip recent;                       // the last seconds of source as a clip (the cadence estimate)
   Window<Eigen::RowVectorXf> pose;   // features
   Window<Eigen::RowVectorXf> mirrored_pose;
   Window<double> x, z, heading, height;
