@@ -56,20 +56,7 @@ Bvh DefaultChannelLayout(const FeatureLayout& layout) {
   // The trajectory joint and its ancestors carry the root's motion: they get positions.
   std::vector<bool> positioned(skeleton.num_joints(), false);
   for (int j = layout.trajectory_joint; j >= 0; j = skeleton.parents[j]) positioned[j] = true;
-  Bvh bvh;
-  bvh.frame_time = 1 / layout.frame_rate;
-  for (int j = 0; j < skeleton.num_joints(); ++j) {
-    BvhJoint joint;
-    joint.name = skeleton.names[j];
-    joint.parent = skeleton.parents[j];
-    joint.offset = skeleton.offsets[j];
-    joint.has_end_site = skeleton.has_end_site[j];
-    joint.end_site_offset = skeleton.end_sites[j];
-    if (positioned[j]) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
-    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
-    bvh.joints.push_back(std::move(joint));
-  }
-  return bvh;
+  return ZxyBvhLayout(skeleton, positioned, layout.frame_rate);
 }
 
 void LayoutToProto(const Bvh& layout, v1::Skeleton* out) {

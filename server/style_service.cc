@@ -122,8 +122,12 @@ class StyleServiceImpl::StreamSlot {
       service_.metrics_->StreamOpened();
     }
   }
-  ~StreamSlot() {
+  ~StreamSlot() { Release(); }
+  // Gives the slot back (once): before a stream's status is sent, so a client that sees its
+  // stream end can open the next one at once.
+  void Release() {
     if (!acquired_) return;
+    acquired_ = false;
     --service_.active_streams_;
     if (service_.metrics_ != nullptr) service_.metrics_->StreamClosed();
   }
@@ -372,6 +376,7 @@ class StyleServiceImpl::StylizeReactor final
   void End(Status status) {
     if (ended_) return;
     ended_ = true;
+    slot_.Release();
     Finish(scope_.Finish(std::move(status)));
   }
 

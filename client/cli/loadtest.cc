@@ -104,7 +104,7 @@ class LoadTest {
           }
           continue;
         }
-        if (options_.realtime) wake = std::min(wake, SendDue(s));
+        if (options_.realtime && s.stream != nullptr) wake = std::min(wake, SendDue(s));
       }
       std::this_thread::sleep_until(wake);
     }
@@ -147,18 +147,24 @@ class LoadTest {
       std::lock_guard<std::mutex> lock(done_mutex_);
       ++open_count_;
     }
-    std::lock_guard<std::mutex> lock(s.mutex);
-    s.start = Clock::now();
-    s.send_times = SendTimes();
-    s.sent = 0;
-    s.consumed = -1;
-    s.lookahead = -1;
-    s.open = true;
-    ++s.opened;
-    // The callbacks take the stream's lock; StartAsyncStream calls none of them itself.
-    s.stream = client_.StartAsyncStream(
+    {
+      std::lock_guard<std::mutex> lock(s.mutex);
+      s.start = Clock::now();
+      s.send_times = SendTimes();
+      s.sent = 0;
+      s.consumed = -1;
+      s.lookahead = -1;
+      s.open = true;
+      ++s.opened;
+    }
+    // Not under the stream's lock: gRPC may run a callback (which takes it) before this
+    // returns. Until the pointer is stored the callbacks only record.
+    std::shared_ptr<AsyncStylizeStream> stream = client_.StartAsyncStream(
         config, {[this, &s](const v1::StylizeResponse& r) { OnResponse(s, r); },
                  [this, &s](const absl::Status& status) { OnDone(s, status); }});
+    std::lock_guard<std::mutex> lock(s.mutex);
+    s.stream = std::move(stream);
+    FillWindow(s);  // when the Started message came first
   }
 
   // Real time: sends the frames that are due; returns when the next one is.
@@ -191,7 +197,7 @@ class LoadTest {
 
   // Closed loop (not real time): sends while the stream is within its window (lock held).
   void FillWindow(LoadStream& s) {
-    if (options_.realtime || s.lookahead < 0) return;
+    if (options_.realtime || s.lookahead < 0 || s.stream == nullptr || !s.open) return;
     if (Clock::now() >= end_) {
       s.stream->WritesDone();
       return;

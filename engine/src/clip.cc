@@ -418,6 +418,23 @@ Clip Resample(const Clip& clip, double frame_rate) {
   return out;
 }
 
+Bvh ZxyBvhLayout(const Skeleton& skeleton, const std::vector<bool>& positioned, double frame_rate) {
+  Bvh bvh;
+  bvh.frame_time = 1 / frame_rate;
+  for (int j = 0; j < skeleton.num_joints(); ++j) {
+    BvhJoint joint;
+    joint.name = skeleton.names[j];
+    joint.parent = skeleton.parents[j];
+    joint.offset = skeleton.offsets[j];
+    joint.has_end_site = skeleton.has_end_site[j];
+    joint.end_site_offset = skeleton.end_sites[j];
+    if (positioned[j]) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
+    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
+    bvh.joints.push_back(std::move(joint));
+  }
+  return bvh;
+}
+
 Skeleton SkeletonFromBvh(const Bvh& bvh) {
   Skeleton skeleton;
   for (const BvhJoint& joint : bvh.joints) {

@@ -112,17 +112,8 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
 }
 
 StyleBank WithPatchFrames(const StyleBank& bank, int patch_frames) {
-  StyleBank out;
-  out.model_id = bank.model_id;
+  StyleBank out = bank;
   out.patch_frames = std::min(patch_frames, bank.clip_frames);
-  out.frame_rate = bank.frame_rate;
-  out.clip_frames = bank.clip_frames;
-  out.cadence = bank.cadence;
-  out.statistics = bank.statistics;
-  out.clip_statistics = bank.clip_statistics;
-  out.whitened = bank.whitened;
-  out.height = bank.height;
-  out.speed = bank.speed;
   BuildPatches(&out);
   return out;
 }

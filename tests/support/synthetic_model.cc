@@ -5,25 +5,16 @@
 
 #include <unistd.h>
 
+#include "motionstyle/clip.h"
 #include "motionstyle/trainer.h"
 
 namespace motionstyle::testing {
 
 Bvh SyntheticBvhLayout() {
-  Bvh layout;
   const Skeleton s = SyntheticSkeleton();
-  for (int j = 0; j < s.num_joints(); ++j) {
-    BvhJoint joint;
-    joint.name = s.names[j];
-    joint.parent = s.parents[j];
-    joint.offset = s.offsets[j];
-    joint.has_end_site = s.has_end_site[j];
-    joint.end_site_offset = s.end_sites[j];
-    if (j == 0) joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition};
-    for (Channel c : {Channel::kZrotation, Channel::kXrotation, Channel::kYrotation}) joint.channels.push_back(c);
-    layout.joints.push_back(joint);
-  }
-  return layout;
+  std::vector<bool> positioned(s.num_joints(), false);
+  positioned[0] = true;
+  return ZxyBvhLayout(s, positioned, 30);
 }
 
 TrainingData WriteAndLoadSyntheticWalks(const std::string& folder, const std::vector<SyntheticWalk>& walks,

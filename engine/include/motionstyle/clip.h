@@ -41,6 +41,10 @@ Clip SubClip(const Clip& clip, int from, int to);
 // The skeleton a BVH hierarchy describes (names, parents, offsets, End Sites).
 Skeleton SkeletonFromBvh(const Bvh& bvh);
 
+// A BVH hierarchy (no motion) for `skeleton`: Zrotation Xrotation Yrotation on every joint,
+// preceded by Xposition Yposition Zposition on the joints where `positioned` is true.
+Bvh ZxyBvhLayout(const Skeleton& skeleton, const std::vector<bool>& positioned, double frame_rate);
+
 // Rotations and translations from a parsed BVH. A joint's rotation is the product of its
 // rotation channels in file order; its translation is its position channels where it has them
 // (BVH exporters write absolute local positions there) and its offset otherwise. Errors
