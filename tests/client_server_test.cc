@@ -5,13 +5,18 @@
 // the bearer token, and the re-register path against a replica that lacks the style.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 
 #include "loadtest.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/channel_frames.h"
 #include "motionstyle/client.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/synthetic_motion.h"
@@ -274,6 +279,72 @@ TEST_F(ClientServerTest, StreamApiAndCancel) {
   while (stream->Read(&response)) {
   }
   EXPECT_EQ(stream->Finish().code(), absl::StatusCode::kCancelled);
+}
+
+// The callback-API stream: the same output frames as the blocking stream for the same
+// input, and the server's status (here NOT_FOUND) through on_done.
+TEST_F(ClientServerTest, AsyncStreamGivesTheBlockingStreamsOutputAndStatus) {
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok());
+  const Bvh source = Walk(1.8, 150);
+  v1::StylizeConfig config;
+  config.add_styles()->set_style_id(style->style_id());
+
+  std::vector<double> blocking;
+  {
+    auto stream = a_->OpenStream();
+    ASSERT_TRUE(stream->Start(config));
+    for (int f = 0; f < source.num_frames(); f += 10) {
+      v1::Frames frames;
+      AppendFrames(source, f, std::min(10, source.num_frames() - f), &frames);
+      ASSERT_TRUE(stream->Write(frames));
+    }
+    ASSERT_TRUE(stream->WritesDone());
+    v1::StylizeResponse response;
+    while (stream->Read(&response))
+      for (const v1::OutputFrame& frame : response.frames()) blocking.insert(blocking.end(), frame.values().begin(), frame.values().end());
+    ASSERT_TRUE(stream->Finish().ok());
+  }
+
+  auto run = [&](const v1::StylizeConfig& c, std::vector<double>* values) {
+    std::mutex mutex;
+    std::condition_variable done_changed;
+    std::optional<absl::Status> done;
+    bool started = false;
+    auto stream = a_->StartAsyncStream(
+        c, {[&](const v1::StylizeResponse& r) {
+              std::lock_guard<std::mutex> lock(mutex);
+              started |= r.has_started();
+              for (const v1::OutputFrame& frame : r.frames()) values->insert(values->end(), frame.values().begin(), frame.values().end());
+            },
+            [&](const absl::Status& status) {
+              std::lock_guard<std::mutex> lock(mutex);
+              done = status;
+              done_changed.notify_all();
+            }});
+    for (int f = 0; f < source.num_frames(); f += 10) {
+      v1::StylizeRequest request;
+      AppendFrames(source, f, std::min(10, source.num_frames() - f), request.mutable_frames());
+      if (!stream->Write(std::move(request))) break;  // the server ended the stream
+    }
+    stream->WritesDone();
+    std::unique_lock<std::mutex> lock(mutex);
+    EXPECT_TRUE(done_changed.wait_for(lock, std::chrono::seconds(30), [&] { return done.has_value(); }));
+    EXPECT_EQ(started, done.has_value() && done->ok());
+    return done.value_or(absl::DeadlineExceededError("no status"));
+  };
+  std::vector<double> async;
+  const absl::Status ok = run(config, &async);
+  EXPECT_TRUE(ok.ok()) << ok;
+  EXPECT_EQ(async, blocking);
+  EXPECT_FALSE(async.empty());
+
+  v1::StylizeConfig unknown;
+  unknown.add_styles()->set_style_id("sty_0000000000000000");
+  std::vector<double> none;
+  const absl::Status missing = run(unknown, &none);
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_TRUE(none.empty());
 }
 
 TEST(ClientAuth, BearerToken) {

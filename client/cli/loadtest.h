@@ -1,11 +1,10 @@
 // motionstyle-client loadtest: N concurrent Stylize streams, each sending one clip in a loop
 // for a fixed time, then a report of throughput, per-frame latency and errors.
 //
-// Latency of an output frame: from sending the last input frame it depends on to receiving
-// it. That frame is the one at the output's source_time plus the stream's lookahead
-// (Started.lookahead_frames), so the algorithmic lookahead is neither hidden nor counted
-// twice; it is reported apart (frames and ms). Frames of the tail (after the half-close)
-// count from the last frame sent.
+// Latency of an output frame: from sending the input frame whose arrival released it (the
+// server names it in OutputFrame.released_by_frame) to receiving it, so the algorithmic
+// lookahead is neither hidden nor counted twice; it is reported apart (frames and ms). The
+// tail a half-close releases is not timed.
 #pragma once
 
 #include <cstdint>
