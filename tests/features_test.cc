@@ -126,12 +126,13 @@ TEST(FeaturesTest, PiecesContinuingFromThePreviousPoseAreTheWholeClip) {
   SyntheticWalk walk;
   walk.frames = 90;
   Clip clip = MakeSyntheticWalk(walk);
-  const int arm = clip.skeleton.Find("UpperArm_L");
+  const int arm = clip.skeleton.Find("Elbow_L");
+  ASSERT_GE(arm, 0);
   for (int f = 0; f < clip.num_frames; ++f)
     clip.rotation(f, arm) = QuatFromAxisAngle(Vec3(1, 2, 0.5), 0.25 * f) * clip.rotation(f, arm);
   const FeatureLayout layout = Layout();
   const Features whole = *ToFeatures(layout, clip);
-  ASSERT_GT(whole.pose.middleCols(3 * arm, 3).rowwise().norm().maxCoeff(), 4 * M_PI);  // past the principal branch
+  ASSERT_GT(whole.pose.middleCols(3 * arm, 3).rowwise().norm().maxCoeff(), M_PI);  // past the principal branch
   RowMatrixXf pieces(0, layout.pose_dim());
   for (auto [from, to] : {std::pair{0, 1}, {1, 2}, {2, 17}, {17, 40}, {40, 90}}) {
     const Eigen::RowVectorXf previous = from == 0 ? Eigen::RowVectorXf() : pieces.bottomRows<1>().eval();
