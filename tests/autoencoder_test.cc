@@ -343,6 +343,13 @@ TEST(AutoencoderTest, TransposedConvolutionIsTheAdjoint) {
       // And each is the map it claims to be.
       EXPECT_LT(RelativeError(conv_x, ReferenceConvolve(x, w1, kernel)), 1e-12);
       EXPECT_LT(RelativeError(conv_t_v, ReferenceConvolveTransposed(v, w1, kernel)), 1e-12);
+      // Decode's form, in output blocks of every size (the halo crosses block boundaries).
+      for (Eigen::Index block : {1, 2, kernel, frames}) {
+        RowMatrixXd products(block + 2 * r, kernel * pose_dim), by_shifts(frames, pose_dim);
+        internal::ConvolveTransposedByShifts(v, w1, kernel, block, products, by_shifts);
+        EXPECT_LT(RelativeError(by_shifts, conv_t_v), 1e-12) << "kernel " << kernel << ", frames " << frames
+                                                             << ", block " << block;
+      }
     }
 }
 

@@ -63,8 +63,7 @@ using ScalarOf = typename decltype(Weights::w1)::Scalar;
 // Storage for the intermediates, kept per thread from call to call. glibc returns freed
 // multi-megabyte blocks to the kernel, and faulting their pages back in on every call cost more
 // than the arithmetic (a 300-frame Encode + Decode took 2.5x as long). A thread keeps the
-// largest size it has needed: about 4 x frames x hidden scalars after a training step, and
-// frames x kernel x pose_dim more after a Decode (34 MB for 9,000 frames of the default model).
+// largest size it has needed: about 4 x frames x hidden scalars after a training step.
 template <typename S>
 class Scratch {
  public:
@@ -162,23 +161,30 @@ void ConvolveTransposed(const Buffer& padded_v, const Wt& wt, int kernel, Out&& 
   out.noalias() = WindowsOf(padded_v, kernel) * wt;
 }
 
-// The transposed convolution again, as one product and shifted sums: with P = v w1 (frames x
-// kernel * pose_dim, block k = v times w1's k-th column block),
+// The transposed convolution again, as products and shifted sums: with P = v w1 (block k of
+// its columns = v times w1's k-th column block),
 //   out[s] = sum_j P[s + j - r, block K-1-j]   over the rows s + j - r inside v.
 // The same arithmetic as ConvolveTransposed without its im2col view of v, which Eigen packs
 // at kernel times v's size (3840 columns for the default model), and without a flipped
-// kernel: inference decodes this way. `products` is frames x kernel * pose_dim scratch.
+// kernel: Decode (whole sequences) works this way. Output rows go `block` at a time, each
+// block's products from its v rows plus r on either side, so `products` is (block + 2 r) x
+// kernel * pose_dim scratch (2 MB for the default model at 512) whatever the length.
 template <typename V, typename W1, typename Products, typename Out>
-void ConvolveTransposedByShifts(const V& v, const W1& w1, int kernel, Products&& products, Out&& out) {
+void ConvolveTransposedByShifts(const V& v, const W1& w1, int kernel, Index block, Products&& products, Out&& out) {
   const Index frames = v.rows(), pose_dim = w1.cols() / kernel, pad = kernel / 2;
-  products.noalias() = v * w1;
   out.setZero();
-  for (int j = 0; j < kernel; ++j) {
-    const Index offset = j - pad;  // out row s reads products row s + offset
-    const Index first = std::max<Index>(0, -offset), last = std::min(frames, frames - offset);
-    if (last > first)
-      out.middleRows(first, last - first) +=
-          products.block(first + offset, (kernel - 1 - j) * pose_dim, last - first, pose_dim);
+  for (Index b0 = 0; b0 < frames; b0 += block) {
+    const Index b1 = std::min(frames, b0 + block);
+    const Index v0 = std::max<Index>(0, b0 - pad), v1 = std::min(frames, b1 + pad);
+    auto p = products.topRows(v1 - v0);
+    p.noalias() = v.middleRows(v0, v1 - v0) * w1;
+    for (int j = 0; j < kernel; ++j) {
+      const Index offset = j - pad;  // out row s reads v row s + offset
+      const Index first = std::max(b0, v0 - offset), last = std::min(b1, v1 - offset);
+      if (last > first)
+        out.middleRows(first, last - first) +=
+            p.block(first + offset - v0, (kernel - 1 - j) * pose_dim, last - first, pose_dim);
+    }
   }
 }
 
@@ -242,9 +248,11 @@ RowMatrix<ScalarOf<Weights>> Decode(const Weights& w, const RowMatrix<ScalarOf<W
   RowView<S> v = scratch.Row(Scratch<S>::kDecoderHidden, frames, hidden);
   DecoderHidden(w, z, v);
   v.rowwise() -= w.b1.transpose();
-  RowView<S> products = scratch.Row(Scratch<S>::kDecoderProducts, frames, w.w1.cols());
+  constexpr Index kBlock = 512;
+  const Index block = std::min(frames, kBlock);
+  RowView<S> products = scratch.Row(Scratch<S>::kDecoderProducts, block + 2 * (w.kernel / 2), w.w1.cols());
   RowMatrix<S> y(frames, PoseDim(w));
-  ConvolveTransposedByShifts(v, w.w1, w.kernel, products, y);
+  ConvolveTransposedByShifts(v, w.w1, w.kernel, block == 0 ? 1 : block, products, y);
   return y;
 }
 
