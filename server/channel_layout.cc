@@ -51,14 +51,6 @@ std::string DescribeMismatch(const v1::Skeleton& skeleton, const FeatureLayout& 
 
 }  // namespace
 
-Bvh DefaultChannelLayout(const FeatureLayout& layout) {
-  const Skeleton& skeleton = layout.skeleton;
-  // The trajectory joint and its ancestors carry the root's motion: they get positions.
-  std::vector<bool> positioned(skeleton.num_joints(), false);
-  for (int j = layout.trajectory_joint; j >= 0; j = skeleton.parents[j]) positioned[j] = true;
-  return ZxyBvhLayout(skeleton, positioned, layout.frame_rate);
-}
-
 void LayoutToProto(const Bvh& layout, v1::Skeleton* out) {
   out->clear_joints();
   for (const BvhJoint& joint : layout.joints) {

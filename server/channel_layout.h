@@ -22,9 +22,6 @@
 
 namespace motionstyle::server {
 
-// The model's default channel layout (above), with Frame Time 1 / frame rate.
-Bvh DefaultChannelLayout(const FeatureLayout& layout);
-
 // Writes the layout's joints (names, parents, offsets, channel names) into `out`.
 void LayoutToProto(const Bvh& layout, v1::Skeleton* out);
 

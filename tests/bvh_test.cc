@@ -512,10 +512,27 @@ TEST(ParseBvhErrorTest, TruncatedFile) {
                 {"expected 3 frames as 'Frames:' on line 12 says, got 2"});
 }
 
-TEST(ParseBvhErrorTest, MoreMotionLinesThanFrames) {
-  ExpectInvalid(Replace(kMinimal, "Frames: 2", "Frames: 1"),
+TEST(ParseBvhTest, MoreWholeMotionLinesThanFramesReadsTheAnnouncedOnesWithAWarning) {
+  // A real exporter's off-by-one (assimp's Boxing_Toes.bvh: Frames: 3069, 3070 lines).
+  const absl::StatusOr<Bvh> bvh = ParseBvh(Replace(kMinimal, "Frames: 2", "Frames: 1"));
+  ASSERT_TRUE(bvh.ok()) << bvh.status();
+  EXPECT_EQ(bvh->num_frames(), 1);
+  EXPECT_EQ(bvh->motion(0, 0), 1);
+  ASSERT_EQ(bvh->warnings.size(), 1u);
+  EXPECT_EQ(bvh->warnings[0],
+            "<memory>:15: 'Frames:' on line 12 announces 1 frames but 1 more motion line follows; read the 1 "
+            "announced frames and ignored the rest");
+  const absl::StatusOr<Bvh> exact = ParseBvh(kMinimal);
+  ASSERT_TRUE(exact.ok());
+  EXPECT_TRUE(exact->warnings.empty());
+}
+
+TEST(ParseBvhErrorTest, MoreMotionDataThanFramesThatIsNoWholeFrame) {
+  ExpectInvalid(Replace(kMinimal, "Frames: 2", "Frames: 1") + "7\n",
                 {"<memory>:15: expected end of input after the 1 frames that 'Frames:' on line "
                  "12 announces, got more motion data '4'"});
+  ExpectInvalid(Replace(Replace(kMinimal, "Frames: 2", "Frames: 1"), "4 5 6", "4 5 x"),
+                {"announces, got more motion data '4'"});
 }
 
 TEST(ParseBvhErrorTest, LyingFrameCountAllocatesNothingLarge) {

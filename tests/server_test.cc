@@ -48,7 +48,7 @@ using testing::TestServer;
 
 const Model& TheModel() { return *DefaultModelShared(); }
 const Bvh& Layout() {
-  static const Bvh layout = server::DefaultChannelLayout(TheModel().layout);
+  static const Bvh layout = DefaultChannelLayout(TheModel().layout);
   return layout;
 }
 

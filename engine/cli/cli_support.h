@@ -3,7 +3,11 @@
 
 #include <string>
 
+#include <CLI/CLI.hpp>
+
 #include "motionstyle/clip.h"
+#include "motionstyle/model_rig.h"
+#include "motionstyle/rig.h"
 #include "motionstyle/model.h"
 
 namespace motionstyle::cli {
@@ -14,6 +18,19 @@ Model LoadModelOrExit(const std::string& path);
 // The clip in the BVH file at `path`, with the parsed file (for its channel layout).
 // Exits(1) with the error.
 Clip LoadClipOrExit(const std::string& path, Bvh* bvh = nullptr);
+
+// --map, --units and --up on `cmd`, filling `options` (and `map_path`, read by RigOptionsOrExit).
+struct RigArgs {
+  std::string map_path;
+  RigOptions options;
+};
+void AddRigOptions(CLI::App* cmd, RigArgs* args);
+// The options with the map file read. Exits(1) with the error.
+RigOptions RigOptionsOrExit(const RigArgs& args);
+
+// The binding of the clip at `path` (loaded as LoadClipOrExit) to the model. Exits(1) with
+// the error, naming the file.
+RigBinding BindRigOrExit(const Model& model, const Clip& clip, const std::string& path, const RigOptions& options);
 
 // Prints "error: <message>" to stderr and exits(1).
 [[noreturn]] void Fail(const std::string& message);

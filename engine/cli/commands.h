@@ -12,5 +12,7 @@ void AddTrainCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddStylizeCommand(CLI::App& app);
+void AddRigCommand(CLI::App& app);
+void AddRetargetCommand(CLI::App& app);
 
 }  // namespace motionstyle::cli

@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   motionstyle::cli::AddEvaluateCommand(app);
   motionstyle::cli::AddRenderCommand(app);
   motionstyle::cli::AddStylizeCommand(app);
+  motionstyle::cli::AddRigCommand(app);
+  motionstyle::cli::AddRetargetCommand(app);
   CLI11_PARSE(app, argc, argv);
   return 0;
 }

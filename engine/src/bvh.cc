@@ -535,7 +535,7 @@ class Parser {
       }
       if (p != end) ++p;  // the '\n'
     }
-    return ExpectEndAfterFrames(p, end, line, frames, frames_line);
+    return ExpectEndAfterFrames(p, end, line, frames, frames_line, channels);
   }
 
   // Error for a frame line with more than `channels` values; `p` is past the first extra one.
@@ -551,18 +551,41 @@ class Parser {
     return Error(line, absl::StrCat(channels, " values in frame ", frame + 1), absl::StrCat(count));
   }
 
-  // After the last frame only whitespace (blank lines) may follow.
+  // After the last frame only whitespace (blank lines) may follow, or whole frames past the
+  // announced count (an exporter's off-by-one): those are ignored with a warning.
   absl::Status ExpectEndAfterFrames(const char* p, const char* end, std::int64_t line, int frames,
-                                    std::int64_t frames_line) const {
+                                    std::int64_t frames_line, int channels) {
     for (; p != end && IsSpace(*p); ++p) {
       if (*p == '\n') ++line;
     }
     if (p == end) return absl::OkStatus();
     const char* token_end = std::find_if(p, end, IsSpace);
-    return Error(line,
-                 absl::StrCat("end of input after the ", frames, " frames that 'Frames:' on line ",
-                              frames_line, " announces"),
-                 absl::StrCat("more motion data ", Quote(std::string_view(p, token_end - p))));
+    const absl::Status extra =
+        Error(line,
+              absl::StrCat("end of input after the ", frames, " frames that 'Frames:' on line ",
+                           frames_line, " announces"),
+              absl::StrCat("more motion data ", Quote(std::string_view(p, token_end - p))));
+    int extra_frames = 0;
+    for (const char* q = p; q != end;) {
+      int count = 0;
+      while (true) {
+        while (q != end && IsBlank(*q)) ++q;
+        if (q == end || *q == '\n') break;
+        const char* start = q;
+        while (q != end && !IsSpace(*q)) ++q;
+        double value;
+        if (ParseNumber(std::string_view(start, q - start), &value) != NumberStatus::kOk) return extra;
+        ++count;
+      }
+      if (count != 0 && count != channels) return extra;
+      extra_frames += count != 0;
+      if (q != end) ++q;
+    }
+    bvh_.warnings.push_back(absl::StrCat(absl::string_view(source_.data(), source_.size()), ":", line, ": 'Frames:' on line ", frames_line, " announces ", frames,
+                                         " frames but ", extra_frames, extra_frames == 1 ? " more motion line follows" : " more motion lines follow",
+                                         "; read the ", frames,
+                                         " announced frames and ignored the rest"));
+    return absl::OkStatus();
   }
 
   std::string_view text_;

@@ -224,4 +224,11 @@ std::string DescribeSkeletonMismatch(const FeatureLayout& layout, const Skeleton
   return out;
 }
 
+Bvh DefaultChannelLayout(const FeatureLayout& layout) {
+  const Skeleton& skeleton = layout.skeleton;
+  std::vector<bool> positioned(skeleton.num_joints(), false);
+  for (int j = layout.trajectory_joint; j >= 0; j = skeleton.parents[j]) positioned[j] = true;
+  return ZxyBvhLayout(skeleton, positioned, layout.frame_rate);
+}
+
 }  // namespace motionstyle

@@ -18,15 +18,20 @@ bool HaveRealData() {
          std::filesystem::is_directory(DataDir() + "/bandai/dataset-2", ec);
 }
 
-std::vector<std::string> RealBvhFiles(const std::string& subfolder) {
+namespace {
+std::vector<std::string> BvhFilesIn(const std::string& folder) {
   std::vector<std::string> files;
   std::error_code ec;
-  for (const auto& entry :
-       std::filesystem::directory_iterator(DataDir() + "/bandai/" + subfolder, ec)) {
+  for (const auto& entry : std::filesystem::directory_iterator(folder, ec)) {
     if (entry.path().extension() == ".bvh") files.push_back(entry.path().string());
   }
   std::sort(files.begin(), files.end());
   return files;
 }
+}  // namespace
+
+std::vector<std::string> RealBvhFiles(const std::string& subfolder) { return BvhFilesIn(DataDir() + "/bandai/" + subfolder); }
+
+std::vector<std::string> RigBvhFiles() { return BvhFilesIn(DataDir() + "/rigs"); }
 
 }  // namespace motionstyle::testing

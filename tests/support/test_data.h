@@ -15,6 +15,9 @@ bool HaveRealData();
 // Every *.bvh file below DataDir()/bandai/<subfolder>, sorted by name.
 std::vector<std::string> RealBvhFiles(const std::string& subfolder);
 
+// Every *.bvh file in DataDir()/rigs (other tools' skeletons), sorted by name.
+std::vector<std::string> RigBvhFiles();
+
 }  // namespace motionstyle::testing
 
 // Skips the current test, with a message that says how to run it, when the data is absent.

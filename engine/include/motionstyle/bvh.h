@@ -37,6 +37,9 @@ struct Bvh {
   std::vector<BvhJoint> joints;       // depth-first file order: a parent precedes its children
   double frame_time = 0;              // seconds per frame, > 0
   MotionMatrix motion;                // frames x (sum of channels), in file order
+  // What the reader accepted but a person should hear about, one message each, in the
+  // error format ("<source>:<line>: ..."): whole motion lines past the announced Frames:.
+  std::vector<std::string> warnings;
 
   int num_frames() const { return static_cast<int>(motion.rows()); }
   int num_channels() const { return static_cast<int>(motion.cols()); }
@@ -59,7 +62,9 @@ struct BvhLimits {
 // notation, any hierarchy depth and any channels per joint. Rejects unbalanced braces,
 // unknown channel names, duplicate joint names, a missing MOTION section, Frame Time <= 0,
 // motion lines with the wrong number of values, non-numeric, NaN or infinite values, and a
-// Frames: count that disagrees with the motion lines.
+// Frames: count larger than the motion lines present (a truncated file). More whole motion
+// lines than Frames: announces (an exporter's off-by-one) are read as the announced count,
+// with a warning in Bvh::warnings.
 //
 // The details of "strict but fair": one ROOT per file; a joint is "ROOT|JOINT <name>" (the
 // name is the rest of the line, so it may contain spaces, and the '{' may end that line),

@@ -69,6 +69,12 @@ Clip FoldTrajectoryAncestors(const FeatureLayout& layout, const Clip& clip);
 // the trajectory joint's local translation starts from.
 Vec3 TrajectoryAncestorsOffset(const FeatureLayout& layout);
 
+// The BVH channel layout clips of this layout are written in by default (Frame Time 1 /
+// frame rate): Xposition Yposition Zposition Zrotation Xrotation Yrotation on the trajectory
+// joint and its ancestors (they carry the root's motion), Zrotation Xrotation Yrotation on
+// every other joint (the order the bundled data's exporter writes).
+Bvh DefaultChannelLayout(const FeatureLayout& layout);
+
 // Joints of `clip` whose name or parent differ from the layout's, as text ("" when it
 // matches): "joint 3: expected 'Chest' (parent 'Spine'), got 'Spine1' (parent 'Spine')".
 std::string DescribeSkeletonMismatch(const FeatureLayout& layout, const Skeleton& skeleton);

@@ -1,0 +1,47 @@
+// The edge between a user's rig and the model's skeleton: one way in, one way out.
+//
+// Every program that hands a clip to the model (the CLI, the server, the trainer's users)
+// brings it onto the model's skeleton with ToModelRig and takes the result back with
+// FromModelRig, so there is one place where rigs, units and up axes are dealt with. A clip
+// already on the model's skeleton (same joint names and parents) passes through untouched,
+// so the bundled rig's results are exactly those of the model alone.
+#pragma once
+
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "motionstyle/model.h"
+#include "motionstyle/retarget.h"
+#include "motionstyle/rig.h"
+
+namespace motionstyle {
+
+// How clips of one user rig are brought onto the model and back.
+struct RigBinding {
+  bool retargeted = false;   // false: the rig is the model's own skeleton
+  RigPose user, model;       // set when retargeted
+  double user_floor = 0;     // the user's floor height (FloorHeight), in the common frame
+  double model_floor = 0;    // the model's (0: the training data's floor)
+};
+
+// The model's own rig: the bundled naming convention on its skeleton, +Y up, centimetres,
+// with the layout's reference (mean training) pose as its reference pose.
+absl::StatusOr<RigPose> ModelRigPose(const Model& model);
+
+// The binding of `clip`'s rig: found with FindRig(clip, options), its floor from `clip`'s
+// frames. Errors are FindRig's (not a humanoid, naming the missing roles; a bad option).
+absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const RigOptions& options = {});
+
+// `clip` on the model's skeleton, frame for frame at its own frame rate (the model's codec
+// resamples). A clip of a rig that is not `binding`'s gives garbage: bind each rig once.
+Clip ToModelRig(const RigBinding& binding, const Clip& clip);
+
+// A result on the model's skeleton back on the user's rig: the same hierarchy and offsets as
+// `user_source` (the clip the binding was made from, or one on the same rig), mapped joints
+// from `on_model`, every other joint `user_source`'s own rotation at the source time each
+// output frame shows (`source_time`, seconds; empty: frame for frame), so fingers and helper
+// bones move in step with the warped timing. At `on_model`'s frame rate.
+Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,
+                  const std::vector<double>& source_time);
+
+}  // namespace motionstyle

@@ -1,0 +1,46 @@
+#include "motionstyle/model_rig.h"
+
+#include "motionstyle/feature_layout.h"
+
+namespace motionstyle {
+
+absl::StatusOr<RigPose> ModelRigPose(const Model& model) {
+  const FeatureLayout& layout = model.layout;
+  const Clip rest = RestClip(layout.skeleton, 1, layout.frame_rate);
+  RigOptions options;
+  options.up = "y";
+  options.units = "cm";
+  auto rig = FindRig(rest, options);
+  if (!rig.ok()) return absl::FailedPreconditionError("the model's own skeleton has no humanoid rig: " + std::string(rig.status().message()));
+  std::vector<Quat> local(layout.skeleton.num_joints(), Quat::Identity());
+  for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) local[layout.rotating_joints[i]] = layout.reference[i];
+  return MakeRigPose(layout.skeleton, *rig, std::move(local));
+}
+
+absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const RigOptions& options) {
+  RigBinding binding;
+  if (DescribeSkeletonMismatch(model.layout, clip.skeleton).empty() && options.map.empty()) return binding;
+  auto rig = FindRig(clip, options);
+  if (!rig.ok()) return rig.status();
+  auto model_pose = ModelRigPose(model);
+  if (!model_pose.ok()) return model_pose.status();
+  binding.retargeted = true;
+  binding.model = *std::move(model_pose);
+  binding.user = MakeRigPose(clip, *rig);
+  binding.user_floor = FloorHeight(clip, binding.user);
+  return binding;
+}
+
+Clip ToModelRig(const RigBinding& binding, const Clip& clip) {
+  if (!binding.retargeted) return clip;
+  return Retarget(clip, binding.user, binding.user_floor, binding.model, binding.model_floor);
+}
+
+Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,
+                  const std::vector<double>& source_time) {
+  if (!binding.retargeted) return on_model;
+  return Retarget(on_model, binding.model, binding.model_floor, binding.user, binding.user_floor,
+                  {&user_source, source_time});
+}
+
+}  // namespace motionstyle

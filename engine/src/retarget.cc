@@ -1,0 +1,260 @@
+#include "motionstyle/retarget.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace motionstyle {
+namespace {
+
+int At(const Rig& rig, Role role) { return rig.joint(role); }
+
+// The role a mapped joint's bone ends at: the first of these the rig maps.
+std::vector<Role> BoneEnds(Role role) {
+  switch (role) {
+    case Role::kSpine: return {Role::kChest, Role::kNeck, Role::kHead};
+    case Role::kChest: return {Role::kNeck, Role::kHead};
+    case Role::kNeck: return {Role::kHead};
+    case Role::kLeftClavicle: return {Role::kLeftUpperArm};
+    case Role::kLeftUpperArm: return {Role::kLeftForearm};
+    case Role::kLeftForearm: return {Role::kLeftHand};
+    case Role::kLeftThigh: return {Role::kLeftShin};
+    case Role::kLeftShin: return {Role::kLeftFoot};
+    case Role::kLeftFoot: return {Role::kLeftToe};
+    case Role::kRightClavicle: return {Role::kRightUpperArm};
+    case Role::kRightUpperArm: return {Role::kRightForearm};
+    case Role::kRightForearm: return {Role::kRightHand};
+    case Role::kRightThigh: return {Role::kRightShin};
+    case Role::kRightShin: return {Role::kRightFoot};
+    case Role::kRightFoot: return {Role::kRightToe};
+    default: return {};
+  }
+}
+
+bool IsTrunk(Role role) { return role == Role::kSpine || role == Role::kChest || role == Role::kNeck; }
+
+// The body's frame in a pose: x the hip line (right to left), y the pelvis-to-neck direction
+// made orthogonal to it.
+Eigen::Matrix3d BodyFrame(const RigPose& pose) {
+  const Rig& rig = pose.rig;
+  const int top = At(rig, Role::kNeck) >= 0 ? At(rig, Role::kNeck) : At(rig, Role::kHead);
+  const Vec3 x = (pose.positions[At(rig, Role::kLeftThigh)] - pose.positions[At(rig, Role::kRightThigh)]).normalized();
+  Vec3 y = pose.positions[top] - pose.positions[At(rig, Role::kPelvis)];
+  y = (y - y.dot(x) * x).normalized();
+  Eigen::Matrix3d frame;
+  frame << x, y, x.cross(y);
+  return frame;
+}
+
+// Per target joint, what it is made from.
+struct Link {
+  int role = -1;         // the target joint's role, or -1
+  int from = -1;         // the source joint of that role, or -1
+  // The bone whose direction is matched: target end joint and source end joint (for the
+  // pelvis the right thigh, with the left thigh as `end`: the hip line).
+  int end = -1, from_end = -1;
+  int end2 = -1, from_end2 = -1;
+  Quat align = Quat::Identity();  // reference-pose alignment, applied on the right
+  bool spread = false;            // an unmapped joint inside a trunk chain
+};
+
+Quat Sample(const std::vector<Quat>& v, int joints, int f0, int f1, double a, int j) {
+  const Quat& q0 = v[static_cast<std::size_t>(f0) * joints + j];
+  if (a == 0) return q0;
+  return q0.slerp(a, QuatCloseTo(v[static_cast<std::size_t>(f1) * joints + j], q0)).normalized();
+}
+
+}  // namespace
+
+RigPose MakeRigPose(const Skeleton& skeleton, const Rig& rig, std::vector<Quat> local) {
+  RigPose pose;
+  pose.skeleton = skeleton;
+  pose.rig = rig;
+  pose.to_common = Quat::FromTwoVectors(rig.up_axis, Vec3::UnitY());
+  pose.local = std::move(local);
+  const int n = skeleton.num_joints();
+  std::vector<Quat> world(n);
+  std::vector<Vec3> positions(n);
+  ForwardKinematics(skeleton, pose.local.data(), skeleton.offsets.data(), world.data(), positions.data());
+  pose.world.resize(n);
+  pose.positions.resize(n);
+  for (int j = 0; j < n; ++j) {
+    pose.world[j] = pose.to_common * world[j];
+    pose.positions[j] = pose.to_common * positions[j];
+  }
+  return pose;
+}
+
+RigPose MakeRigPose(const Clip& clip, const Rig& rig) {
+  const Skeleton& s = clip.skeleton;
+  const int n = s.num_joints();
+  RigPose rest = MakeRigPose(s, rig, std::vector<Quat>(n, Quat::Identity()));
+  const Vec3& pelvis = rest.positions[At(rig, Role::kPelvis)];
+  const int top = At(rig, Role::kNeck) >= 0 ? At(rig, Role::kNeck) : At(rig, Role::kHead);
+  const Vec3 up = (rest.positions[top] - pelvis).normalized();
+  bool stands = up.y() > 0.8;
+  for (Role foot : {Role::kLeftFoot, Role::kRightFoot}) {
+    const int thigh = At(rig, foot == Role::kLeftFoot ? Role::kLeftThigh : Role::kRightThigh);
+    stands = stands && (rest.positions[At(rig, foot)] - rest.positions[thigh]).normalized().dot(up) < -0.8;
+  }
+  if (stands || clip.num_frames == 0) return rest;
+  std::vector<Quat> first(clip.rotations.begin(), clip.rotations.begin() + n);
+  return MakeRigPose(s, rig, std::move(first));
+}
+
+double FloorHeight(const Clip& clip, const RigPose& pose) {
+  std::vector<int> feet;
+  for (Role r : {Role::kLeftFoot, Role::kRightFoot, Role::kLeftToe, Role::kRightToe})
+    if (At(pose.rig, r) >= 0) feet.push_back(At(pose.rig, r));
+  const std::vector<Vec3> world = WorldPositions(clip);
+  double floor = 1e300;
+  for (int f = 0; f < clip.num_frames; ++f)
+    for (int j : feet) floor = std::min(floor, (pose.to_common * world[static_cast<std::size_t>(f) * clip.num_joints() + j]).y());
+  return clip.num_frames > 0 ? floor : 0;
+}
+
+Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, const RigPose& to_pose, double to_floor,
+              const KeepMotion& keep) {
+  const Skeleton& ts = to_pose.skeleton;
+  const Skeleton& fs = from_pose.skeleton;
+  const int nt = ts.num_joints(), nf = fs.num_joints();
+  const Rig& tr = to_pose.rig;
+  const Rig& fr = from_pose.rig;
+
+  // The alignment of the two reference poses: body frames, then each bone's direction.
+  const Eigen::Matrix3d g_matrix = BodyFrame(from_pose) * BodyFrame(to_pose).transpose();
+  const Quat g(g_matrix);
+  std::vector<Link> links(nt);
+  for (int r = 0; r < kNumRoles; ++r) {
+    const int j = tr.joints[r];
+    if (j < 0) continue;
+    links[j].role = r;
+    links[j].from = fr.joints[r];
+  }
+  for (int j = 0; j < nt; ++j) {
+    Link& link = links[j];
+    if (link.role < 0 || link.from < 0) continue;
+    const Role role = static_cast<Role>(link.role);
+    if (role == Role::kPelvis) {
+      link.end = At(tr, Role::kLeftThigh), link.from_end = At(fr, Role::kLeftThigh);
+      link.end2 = At(tr, Role::kRightThigh), link.from_end2 = At(fr, Role::kRightThigh);
+    } else {
+      for (Role end : BoneEnds(role))
+        if (At(tr, end) >= 0 && At(fr, end) >= 0) {
+          link.end = At(tr, end), link.from_end = At(fr, end);
+          break;
+        }
+    }
+    link.align = g;
+    if (link.end >= 0) {
+      const auto vec = [](const RigPose& p, int a, int b, int b2) {
+        return b2 >= 0 ? Vec3(p.positions[b] - p.positions[b2]) : Vec3(p.positions[b] - p.positions[a]);
+      };
+      const Vec3 a = g * vec(to_pose, j, link.end, link.end2);
+      const Vec3 b = vec(from_pose, link.from, link.from_end, link.from_end2);
+      link.align = Quat::FromTwoVectors(a, b) * g;
+    }
+    if (IsTrunk(role) && link.end >= 0)
+      for (int k = ts.parents[link.end]; k != j && k >= 0; k = ts.parents[k])
+        if (links[k].role < 0) links[k].spread = true;
+  }
+  const int pelvis = At(tr, Role::kPelvis);
+  std::vector<bool> above_pelvis(nt, false);
+  for (int k = ts.parents[pelvis]; k >= 0; k = ts.parents[k]) above_pelvis[k] = true;
+  Vec3 ancestors_offset = Vec3::Zero();
+  for (int k = ts.parents[pelvis]; k >= 0; k = ts.parents[k]) ancestors_offset += ts.offsets[k];
+  const double scale = tr.leg_length / fr.leg_length;
+  const Quat to_file = to_pose.to_common.conjugate();
+
+  Clip out = RestClip(ts, from.num_frames, from.frame_rate);
+  std::vector<Quat> fw(nf), delta(nf), tw(nt), desired(nt), local(nt);
+  std::vector<Vec3> fp(nf), tp(nt), translation(nt);
+  for (int f = 0; f < from.num_frames; ++f) {
+    ForwardKinematics(fs, &from.rotations[static_cast<std::size_t>(f) * nf], &from.translations[static_cast<std::size_t>(f) * nf],
+                      fw.data(), fp.data());
+    for (int j = 0; j < nf; ++j) {
+      fw[j] = from_pose.to_common * fw[j];
+      fp[j] = from_pose.to_common * fp[j];
+      delta[j] = fw[j] * from_pose.world[j].conjugate();
+    }
+    // The target's own motion for the joints no role maps: kept, or the reference pose.
+    if (keep.clip != nullptr && keep.clip->num_frames > 0) {
+      const Clip& k = *keep.clip;
+      double t = keep.times.empty() ? f : keep.times[f] * k.frame_rate;
+      t = std::clamp(t, 0.0, static_cast<double>(k.num_frames - 1));
+      const int f0 = static_cast<int>(std::floor(t)), f1 = std::min(f0 + 1, k.num_frames - 1);
+      const double a = t - f0;
+      for (int j = 0; j < nt; ++j) {
+        local[j] = Sample(k.rotations, nt, f0, f1, a, j);
+        translation[j] = (1 - a) * k.translation(f0, j) + a * k.translation(f1, j);
+      }
+    } else {
+      local = to_pose.local;
+      translation = ts.offsets;
+    }
+    for (int j = 0; j < nt; ++j) {
+      if (links[j].role >= 0) {
+        translation[j] = ts.offsets[j];
+        if (links[j].from >= 0) desired[j] = delta[links[j].from] * links[j].align * to_pose.world[j];
+        else local[j] = to_pose.local[j];
+      }
+      if (above_pelvis[j]) local[j] = Quat::Identity(), translation[j] = ts.offsets[j];
+    }
+    // The pelvis: the source's position, scaled about the floor, in the target's file frame.
+    Vec3 p = fp[At(fr, Role::kPelvis)];
+    p.y() -= from_floor;
+    p = scale * p;
+    p.y() += to_floor;
+    translation[pelvis] = to_file * p - ancestors_offset;
+
+    // Position of `end` in `j`'s frame through the joints between them, as set so far.
+    const auto in_frame_of = [&](int j, int end) {
+      Vec3 v = translation[end];
+      for (int k = ts.parents[end]; k != j; k = ts.parents[k]) v = translation[k] + local[k] * v;
+      return v;
+    };
+    for (int j = 0; j < nt; ++j) {
+      const int parent = ts.parents[j];
+      const Quat parent_world = parent >= 0 ? tw[parent] : to_pose.to_common;
+      const Vec3 parent_position = parent >= 0 ? tp[parent] : Vec3(to_pose.to_common * Vec3::Zero());
+      const Link& link = links[j];
+      if (link.role >= 0 && link.from >= 0) {
+        Quat w = desired[j];
+        if (link.end >= 0) {
+          // Unmapped trunk joints up to the bone's end share the turn from here to there.
+          std::vector<int> between;
+          for (int k = ts.parents[link.end]; k != j; k = ts.parents[k]) between.push_back(k);
+          std::reverse(between.begin(), between.end());
+          if (links[j].role >= 0 && IsTrunk(static_cast<Role>(link.role)) && !between.empty() && links[link.end].from >= 0) {
+            const Quat dj = w * to_pose.world[j].conjugate();
+            const Quat de = QuatCloseTo(desired[link.end] * to_pose.world[link.end].conjugate(), dj);
+            Quat previous = w;
+            for (std::size_t i = 0; i < between.size(); ++i) {
+              const int k = between[i];
+              const Quat dk = dj.slerp(static_cast<double>(i + 1) / (between.size() + 1), de);
+              const Quat wk = dk * to_pose.world[k];
+              local[k] = (previous.conjugate() * wk).normalized();
+              previous = wk;
+            }
+          }
+          Vec3 v = in_frame_of(j, link.end);
+          Vec3 target = fp[link.from_end] - fp[link.from];
+          if (link.end2 >= 0) v -= in_frame_of(j, link.end2), target = fp[link.from_end] - fp[link.from_end2];
+          if (v.squaredNorm() > 0 && target.squaredNorm() > 0) w = Quat::FromTwoVectors(w * v, target) * w;
+        }
+        tw[j] = w.normalized();
+        local[j] = (parent_world.conjugate() * tw[j]).normalized();
+      } else {
+        tw[j] = (parent_world * local[j]).normalized();
+      }
+      tp[j] = j == pelvis ? Vec3(to_pose.to_common * (translation[j] + ancestors_offset))
+                          : Vec3(parent_position + parent_world * translation[j]);
+    }
+    for (int j = 0; j < nt; ++j) {
+      out.rotation(f, j) = local[j];
+      out.translation(f, j) = translation[j];
+    }
+  }
+  return out;
+}
+
+}  // namespace motionstyle

@@ -1,0 +1,170 @@
+// Rigs from other tools (../shared/data/rigs): every humanoid maps, the round trip through
+// the model's skeleton keeps the motion, and a walk on one tool's rig stylised by a walk on
+// another comes out on the first rig, with its bones, floor and the style's cadence. Each
+// test prints the per-rig figures bench/RESULTS.md quotes.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+
+#include "motionstyle/gait.h"
+#include "motionstyle/metrics.h"
+#include "motionstyle/model_rig.h"
+#include "motionstyle/style_bank.h"
+#include "motionstyle/stylizer.h"
+#include "test_data.h"
+
+namespace motionstyle {
+namespace {
+
+const Model& DefaultModel() {
+  static const Model model = *LoadModel(DefaultModelPath());
+  return model;
+}
+
+Clip ReadClip(const std::string& path) {
+  auto bvh = ReadBvhFile(path);
+  EXPECT_TRUE(bvh.ok()) << bvh.status();
+  auto clip = ClipFromBvh(*bvh);
+  EXPECT_TRUE(clip.ok()) << clip.status();
+  return *std::move(clip);
+}
+
+std::string Name(const std::string& path) { return std::filesystem::path(path).stem().string(); }
+
+std::string RigFile(const std::string& name) { return testing::DataDir() + "/rigs/" + name + ".bvh"; }
+
+// Mean distance of the mapped joints' world positions of two clips on one skeleton.
+double MappedJointError(const Clip& a, const Clip& b, const Rig& rig) {
+  const std::vector<Vec3> pa = WorldPositions(a), pb = WorldPositions(b);
+  double sum = 0;
+  int n = 0;
+  for (int f = 0; f < a.num_frames; ++f)
+    for (int j : rig.joints)
+      if (j >= 0) sum += (pa[f * a.num_joints() + j] - pb[f * b.num_joints() + j]).norm(), ++n;
+  return sum / n;
+}
+
+TEST(RigRealDataTest, EveryHumanoidRigMaps) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const std::vector<std::string> files = testing::RigBvhFiles();
+  ASSERT_GE(files.size(), 12u) << "expected the twelve rigs in " << testing::DataDir() << "/rigs";
+  for (const std::string& path : files) {
+    const Clip clip = ReadClip(path);
+    auto rig = FindRig(clip);
+    ASSERT_TRUE(rig.ok()) << path << ": " << rig.status();
+    std::printf("%s (%d joints)\n%s\n", Name(path).c_str(), clip.num_joints(), DescribeRig(clip.skeleton, *rig).c_str());
+    EXPECT_NE(rig->convention, "structural") << path << ": a known convention should name it";
+  }
+}
+
+TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = DefaultModel();
+  std::printf("round trip rig -> model -> rig: mean mapped-joint error / leg length\n");
+  for (const std::string& path : testing::RigBvhFiles()) {
+    const Clip clip = ReadClip(path);
+    auto binding = BindRig(model, clip);
+    ASSERT_TRUE(binding.ok()) << path << ": " << binding.status();
+    ASSERT_TRUE(binding->retargeted);
+    const Clip on_model = ToModelRig(*binding, clip);
+    ASSERT_EQ(on_model.num_joints(), model.layout.skeleton.num_joints());
+    const Clip back = FromModelRig(*binding, on_model, clip, {});
+    ASSERT_EQ(back.num_frames, clip.num_frames);
+    const Rig& rig = binding->user.rig;
+    const double error = MappedJointError(clip, back, rig) / rig.leg_length;
+    std::printf("  %-40s %.4f %%\n", Name(path).c_str(), 100 * error);
+    EXPECT_LT(error, 0.02) << path;
+    // Joints no role maps keep the source's own rotations exactly (no time warp here).
+    for (int j = 0; j < clip.num_joints(); ++j) {
+      if (std::find(rig.joints.begin(), rig.joints.end(), j) != rig.joints.end()) continue;
+      bool between_trunk = false;  // unmapped spine and neck joints share the trunk's turn
+      for (Role r : {Role::kSpine, Role::kChest, Role::kNeck, Role::kHead})
+        for (int k = clip.skeleton.parents[rig.joint(r)]; k >= 0 && rig.joint(r) >= 0; k = clip.skeleton.parents[k])
+          if (k == j) between_trunk = true;
+      if (between_trunk) continue;
+      for (int f = 0; f < clip.num_frames; ++f)
+        ASSERT_LT(back.rotation(f, j).angularDistance(clip.rotation(f, j)), 1e-9) << path << " " << clip.skeleton.names[j];
+    }
+  }
+}
+
+TEST(RigRealDataTest, TheBundledRigPassesThroughUntouched) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const std::string path = testing::RealBvhFiles("dataset-2").front();
+  const Clip clip = ReadClip(path);
+  auto binding = BindRig(DefaultModel(), clip);
+  ASSERT_TRUE(binding.ok()) << binding.status();
+  EXPECT_FALSE(binding->retargeted);
+  const Clip on_model = ToModelRig(*binding, clip);
+  EXPECT_EQ(on_model.rotations, clip.rotations);
+  EXPECT_EQ(on_model.translations, clip.translations);
+}
+
+// A CMU walk stylised by an active Bandai walk moved onto the Mixamo rig: the output is on
+// the CMU rig, and its cadence moves toward the style's.
+TEST(RigRealDataTest, StylisedOutputLandsOnTheUsersRig) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = DefaultModel();
+  // The style: a real active walk on the bundled rig, moved onto the Mixamo rig first, so
+  // that neither clip is on the model's skeleton.
+  std::string style_path;
+  for (const std::string& f : testing::RealBvhFiles("dataset-2"))
+    if (Name(f).rfind("dataset-2_walk_active_", 0) == 0) { style_path = f; break; }
+  ASSERT_FALSE(style_path.empty());
+  const Clip bandai_style = ReadClip(style_path);
+  const Clip mixamo = ReadClip(RigFile("bvh-python__test_freebvh"));
+  auto mixamo_binding = BindRig(model, mixamo);
+  ASSERT_TRUE(mixamo_binding.ok()) << mixamo_binding.status();
+  const Clip style = Retarget(bandai_style, *ModelRigPose(model), 0, mixamo_binding->user, mixamo_binding->user_floor);
+
+  auto style_binding = BindRig(model, style);
+  ASSERT_TRUE(style_binding.ok()) << style_binding.status();
+  ASSERT_TRUE(style_binding->retargeted);
+  auto bank = BuildStyleBank(model, ToModelRig(*style_binding, style));
+  ASSERT_TRUE(bank.ok()) << bank.status();
+  const double style_cadence = Cadence(model.layout, Resample(bandai_style, 30));
+
+  std::printf("stylised on the user's rig (style: %s on the Mixamo rig, cadence %.2f steps/s)\n", Name(style_path).c_str(),
+              style_cadence);
+  std::printf("  %-34s %8s %8s %8s %10s %10s %8s\n", "source", "cadence", "output", "bone err", "skating", "output",
+              "floor cm");
+  for (const char* name : {"pybvh-cmu__cmu_12_01_walk", "video2bvh__cxk", "mass__walk", "pybvh-zup__bvh_example",
+                           "bvh-python__test_mocapbank"}) {
+    const Clip source = ReadClip(RigFile(name));
+    auto binding = BindRig(model, source);
+    ASSERT_TRUE(binding.ok()) << name << ": " << binding.status();
+    const Clip on_model = ToModelRig(*binding, source);
+    auto result = Stylize(model, on_model, {{&*bank, Curve::Constant(1)}}, StylizeOptions{});
+    ASSERT_TRUE(result.ok()) << name << ": " << result.status();
+    const Clip out = FromModelRig(*binding, result->clip, source, result->source_time);
+    // Same hierarchy and offsets: bone lengths exact.
+    ASSERT_EQ(out.skeleton.names, source.skeleton.names);
+    ASSERT_EQ(out.skeleton.parents, source.skeleton.parents);
+    const double bone_error = MaxBoneLengthError(out, source);
+    EXPECT_LT(bone_error, 1e-9 * binding->user.rig.leg_length) << name;
+    EXPECT_TRUE(AllFinite(out)) << name;
+    // Feet on the input's floor (in cm through the rig's units). Skating and cadence are
+    // read on the model's skeleton, through the roles (cm, +Y up, whatever the rig's units).
+    const RigPose& pose = binding->user;
+    const double floor_gap = std::abs(FloorHeight(out, pose) - binding->user_floor) * pose.rig.cm_per_unit;
+    const Clip out_on_model = ToModelRig(*binding, out);
+    const double source_cadence = Cadence(model.layout, Resample(on_model, 30));
+    const double out_cadence = Cadence(model.layout, Resample(out_on_model, 30));
+    std::printf("  %-34s %8.2f %8.2f %8.1e %10.1f %10.1f %8.2f\n", name, source_cadence, out_cadence, bone_error,
+                FootSkating(model.layout, on_model), FootSkating(model.layout, out_on_model), floor_gap);
+    const bool walk = std::string(name).find("walk") != std::string::npos;
+    if (walk) {
+      EXPECT_LT(floor_gap, 5.0) << name << ": the output's floor is off the input's by " << floor_gap << " cm";
+    }
+    if (std::string(name) == "pybvh-cmu__cmu_12_01_walk") {
+      ASSERT_GT(source_cadence, 0);
+      EXPECT_GT(out_cadence, source_cadence + 0.5 * (style_cadence - source_cadence) - 1e-9)
+          << "the cadence should move at least half way toward the style's";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace motionstyle
