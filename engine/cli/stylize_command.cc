@@ -40,8 +40,10 @@ Curve ParseCurve(const std::string& text, const std::string& option) {
   return curve;
 }
 
-StyleBank BankOrExit(const Model& model, const std::string& path) {
-  auto bank = BuildStyleBank(model, LoadClipOrExit(path));
+// A style clip on any humanoid rig, brought onto the model's skeleton and prepared.
+StyleBank BankOrExit(const Model& model, const std::string& path, const RigOptions& rig) {
+  const Clip clip = LoadClipOrExit(path);
+  auto bank = BuildStyleBank(model, ToModelRig(BindRigOrExit(model, clip, path, rig), clip));
   if (!bank.ok()) Fail(path + ": " + std::string(bank.status().message()));
   return *std::move(bank);
 }
@@ -57,10 +59,11 @@ void AddStylizeCommand(CLI::App& app) {
     std::vector<double> weights;
     bool rigid = false, no_content = false, no_feet = false;
     StylizeOptions options;
+    RigArgs rig, style_rig;
   };
   auto args = std::make_shared<Args>();
-  cmd->add_option("--source", args->source, "Source BVH (the content to keep)")->required()->check(CLI::ExistingFile);
-  cmd->add_option("--style", args->styles, "Style BVH; repeat for a blend")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--source", args->source, "Source BVH on any humanoid rig (the content to keep; the output is on its rig)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--style", args->styles, "Style BVH on any humanoid rig; repeat for a blend")->required()->check(CLI::ExistingFile);
   cmd->add_option("--weights", args->weights, "Blend weights, one per --style (e.g. 0.7,0.3)")->delimiter(',');
   cmd->add_option("--strength", args->strength, "0..1, or a curve of seconds:value knots such as 0:0,2:1")
       ->capture_default_str();
@@ -86,6 +89,9 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_option("--time-map", args->time_map, "Write output frame -> source time (CSV)");
   cmd->add_option("--model", args->model, "Model file (default: the bundled model)");
   cmd->add_option("--out", args->out, "Output BVH")->required();
+  AddRigOptions(cmd, &args->rig);
+  cmd->add_option("--style-map", args->style_rig.map_path, "Rig map of the style clips (JSON role -> joint name)")
+      ->check(CLI::ExistingFile);
   cmd->callback([args] {
     if (!args->weights.empty() && args->weights.size() != args->styles.size())
       Fail("--weights: expected " + std::to_string(args->styles.size()) + " values (one per --style), got " +
@@ -93,6 +99,8 @@ void AddStylizeCommand(CLI::App& app) {
     const Model model = LoadModelOrExit(args->model);
     Bvh layout;
     const Clip source = LoadClipOrExit(args->source, &layout);
+    const RigBinding rig = BindRigOrExit(model, source, args->source, RigOptionsOrExit(args->rig));
+    const RigOptions style_rig = RigOptionsOrExit(args->style_rig);
     StylizeOptions options = args->options;
     options.elastic = !args->rigid;
     options.keep_content = !args->no_content;
@@ -102,8 +110,8 @@ void AddStylizeCommand(CLI::App& app) {
 
     const auto start = std::chrono::steady_clock::now();
     std::vector<StyleBank> banks;
-    for (const std::string& path : args->styles) banks.push_back(BankOrExit(model, path));
-    if (!args->transition_to.empty()) banks.push_back(BankOrExit(model, args->transition_to));
+    for (const std::string& path : args->styles) banks.push_back(BankOrExit(model, path, style_rig));
+    if (!args->transition_to.empty()) banks.push_back(BankOrExit(model, args->transition_to, style_rig));
     std::vector<WeightedStyle> styles;
     const double at = ParseSeconds(args->at, "--at"), over = ParseSeconds(args->over, "--over");
     for (std::size_t i = 0; i < args->styles.size(); ++i) {
@@ -111,11 +119,12 @@ void AddStylizeCommand(CLI::App& app) {
       styles.push_back({&banks[i], args->transition_to.empty() ? Curve::Constant(w) : Curve::Ramp(w, 0, at, over)});
     }
     if (!args->transition_to.empty()) styles.push_back({&banks.back(), Curve::Ramp(0, 1, at, over)});
-    auto result = Stylize(model, source, styles, options);
+    auto result = Stylize(model, ToModelRig(rig, source), styles, options);
     if (!result.ok()) Fail(std::string(result.status().message()));
+    const Clip out = FromModelRig(rig, result->clip, source, result->source_time);
     const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
 
-    auto bvh = BvhFromClip(result->clip, layout);
+    auto bvh = BvhFromClip(out, layout);
     if (!bvh.ok()) Fail(std::string(bvh.status().message()));
     if (auto s = WriteBvhFile(*bvh, args->out); !s.ok()) Fail(std::string(s.message()));
     if (!args->time_map.empty()) {

@@ -344,8 +344,22 @@ Roles Structural(const Skeleton& s, const Clip& clip) {
   const std::vector<Vec3> pose = PosePositions(s, &clip, 0);
   const Vec3 up = (pose[chest] - pose[pelvis]).normalized();
   const Vec3 lateral = pose[legs[0][0]] - pose[legs[1][0]];
-  const Vec3 toe_dir = (pose[legs[0].back()] - pose[legs[0][legs[0].size() / 2]]) +
-                       (pose[legs[1].back()] - pose[legs[1][legs[1].size() / 2]]);
+  // Where the feet point (toe joints or End Sites) and the knees bend, over the frames.
+  Vec3 toe_dir = Vec3::Zero();
+  const int n = s.num_joints();
+  std::vector<Quat> world(n);
+  std::vector<Vec3> positions(n);
+  for (int f = 0; f < clip.num_frames; f += std::max(1, clip.num_frames / 16)) {
+    ForwardKinematics(s, &clip.rotations[static_cast<std::size_t>(f) * n], &clip.translations[static_cast<std::size_t>(f) * n],
+                      world.data(), positions.data());
+    for (const std::vector<int>& leg : legs) {
+      const int end = leg.back();
+      if (s.has_end_site[end]) toe_dir += world[end] * s.end_sites[end];
+      if (leg.size() >= 4) toe_dir += positions[end] - positions[leg[leg.size() - 2]];
+      const Vec3 hip = positions[leg[0]], ankle = positions[leg[std::min<std::size_t>(2, leg.size() - 1)]];
+      toe_dir += positions[leg[1]] - 0.5 * (hip + ankle);
+    }
+  }
   // Names say the side when they can ("_L", "Left..."); else the feet point forward.
   const auto named_side = [&](const std::vector<int>& chain) {
     for (int j : chain)

@@ -1,0 +1,240 @@
+// Rigs without the real data: naming conventions with namespaces, the structural fallback,
+// non-humanoids refused with the missing roles named, rig maps, and the same motion in
+// another up axis and unit coming out in its own axis and unit.
+#include "motionstyle/rig.h"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "motionstyle/model_rig.h"
+#include "motionstyle/synthetic_motion.h"
+
+namespace motionstyle {
+namespace {
+
+const Model& DefaultModel() {
+  static const Model model = *LoadModel(DefaultModelPath());
+  return model;
+}
+
+Clip Walk(int frames = 90) {
+  SyntheticWalk walk;
+  walk.frames = frames;
+  return MakeSyntheticWalk(walk);
+}
+
+Clip Renamed(Clip clip, const std::map<std::string, std::string>& names, const std::string& prefix = "") {
+  for (std::string& name : clip.skeleton.names) {
+    const auto it = names.find(name);
+    name = prefix + (it != names.end() ? it->second : name);
+  }
+  return clip;
+}
+
+const std::map<std::string, std::string> kMixamo = {
+    {"Hips", "Hips"}, {"Spine", "Spine"}, {"Chest", "Spine2"}, {"Neck", "Neck"}, {"Head", "Head"},
+    {"Shoulder_L", "LeftArm"}, {"Elbow_L", "LeftForeArm"}, {"Hand_L", "LeftHand"},
+    {"Shoulder_R", "RightArm"}, {"Elbow_R", "RightForeArm"}, {"Hand_R", "RightHand"},
+    {"UpperLeg_L", "LeftUpLeg"}, {"LowerLeg_L", "LeftLeg"}, {"Foot_L", "LeftFoot"},
+    {"UpperLeg_R", "RightUpLeg"}, {"LowerLeg_R", "RightLeg"}, {"Foot_R", "RightFoot"}};
+
+TEST(RigTest, NamingConventionWithANamespace) {
+  const Clip clip = Renamed(Walk(), kMixamo, "mixamorig7:");
+  auto rig = FindRig(clip);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  std::printf("%s", DescribeRig(clip.skeleton, *rig).c_str());
+  EXPECT_EQ(rig->convention, "cmu/mixamo/humanik");
+  EXPECT_EQ(clip.skeleton.names[rig->joint(Role::kLeftThigh)], "mixamorig7:LeftUpLeg");
+  EXPECT_EQ(clip.skeleton.names[rig->joint(Role::kRightForearm)], "mixamorig7:RightForeArm");
+  EXPECT_EQ(clip.skeleton.names[rig->joint(Role::kChest)], "mixamorig7:Spine2");
+  EXPECT_EQ(clip.skeleton.names[rig->joint(Role::kPelvis)], "mixamorig7:Hips");
+  EXPECT_EQ(rig->joint(Role::kLeftToe), -1);
+  EXPECT_EQ(rig->units, "cm");
+  EXPECT_EQ(rig->up, "+y");
+}
+
+TEST(RigTest, OtherConventions) {
+  const std::map<std::string, std::string> unreal = {
+      {"Hips", "pelvis"}, {"Spine", "spine_01"}, {"Chest", "spine_03"}, {"Neck", "neck_01"}, {"Head", "head"},
+      {"Shoulder_L", "upperarm_l"}, {"Elbow_L", "lowerarm_l"}, {"Hand_L", "hand_l"},
+      {"Shoulder_R", "upperarm_r"}, {"Elbow_R", "lowerarm_r"}, {"Hand_R", "hand_r"},
+      {"UpperLeg_L", "thigh_l"}, {"LowerLeg_L", "calf_l"}, {"Foot_L", "foot_l"},
+      {"UpperLeg_R", "thigh_r"}, {"LowerLeg_R", "calf_r"}, {"Foot_R", "foot_r"}};
+  auto rig = FindRig(Renamed(Walk(), unreal));
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->convention, "unreal");
+  const std::map<std::string, std::string> second_life = {
+      {"Hips", "hip"}, {"Spine", "abdomen"}, {"Chest", "chest"}, {"Neck", "neck"}, {"Head", "head"},
+      {"Shoulder_L", "lShldr"}, {"Elbow_L", "lForeArm"}, {"Hand_L", "lHand"},
+      {"Shoulder_R", "rShldr"}, {"Elbow_R", "rForeArm"}, {"Hand_R", "rHand"},
+      {"UpperLeg_L", "lThigh"}, {"LowerLeg_L", "lShin"}, {"Foot_L", "lFoot"},
+      {"UpperLeg_R", "rThigh"}, {"LowerLeg_R", "rShin"}, {"Foot_R", "rFoot"}};
+  rig = FindRig(Renamed(Walk(), second_life));
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->convention, "secondlife/daz");
+  const Clip sl = Renamed(Walk(), second_life);
+  EXPECT_EQ(sl.skeleton.names[rig->joint(Role::kRightShin)], "rShin");
+}
+
+TEST(RigTest, StructuralFallbackFindsTheLimbsAndSides) {
+  // The synthetic skeleton's arm is Shoulder/Elbow/Hand, which no convention names whole.
+  const Clip clip = Walk();
+  auto rig = FindRig(clip);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->convention, "structural");
+  const Skeleton& s = clip.skeleton;
+  EXPECT_EQ(s.names[rig->joint(Role::kLeftThigh)], "UpperLeg_L");
+  EXPECT_EQ(s.names[rig->joint(Role::kRightFoot)], "Foot_R");
+  EXPECT_EQ(s.names[rig->joint(Role::kLeftUpperArm)], "Shoulder_L");
+  EXPECT_EQ(s.names[rig->joint(Role::kRightHand)], "Hand_R");
+  EXPECT_EQ(s.names[rig->joint(Role::kChest)], "Chest");
+  // Without names that say the side, the feet's direction does.
+  std::map<std::string, std::string> anonymous;
+  int i = 0;
+  for (const std::string& name : s.names) anonymous[name] = "j" + std::to_string(i++);
+  const Clip unnamed = Renamed(clip, anonymous);
+  rig = FindRig(unnamed);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->convention, "structural");
+  EXPECT_EQ(rig->joint(Role::kLeftThigh), s.Find("UpperLeg_L"));
+  EXPECT_EQ(rig->joint(Role::kLeftUpperArm), s.Find("Shoulder_L"));
+}
+
+// A skeleton from (name, parent, offset) rows, standing still for a few frames.
+Clip Still(const std::vector<std::tuple<std::string, int, Vec3>>& joints) {
+  Skeleton s;
+  for (const auto& [name, parent, offset] : joints) {
+    s.names.push_back(name);
+    s.parents.push_back(parent);
+    s.offsets.push_back(offset);
+    s.has_end_site.push_back(false);
+    s.end_sites.push_back(Vec3::Zero());
+  }
+  return RestClip(s, 10, 30);
+}
+
+TEST(RigTest, NonHumanoidsAreRefusedNamingTheMissingRoles) {
+  // A snake: one chain.
+  std::vector<std::tuple<std::string, int, Vec3>> snake;
+  for (int i = 0; i < 12; ++i) snake.emplace_back("segment" + std::to_string(i), i - 1, Vec3(0, 0, i == 0 ? 0 : 10));
+  auto rig = FindRig(Still(snake));
+  ASSERT_FALSE(rig.ok());
+  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
+  {
+    const std::string m(rig.status().message());
+    EXPECT_NE(m.find("not a humanoid skeleton: no joint for pelvis, spine, left_upper_arm"), std::string::npos) << m;
+    EXPECT_NE(m.find("left_thigh"), std::string::npos) << m;
+  }
+  // A quadruped: four legs hanging from a horizontal spine, a tail and a neck.
+  std::vector<std::tuple<std::string, int, Vec3>> dog = {
+      {"body", -1, Vec3(0, 60, 0)}, {"back", 0, Vec3(0, 0, 20)}, {"front", 1, Vec3(0, 0, 25)},
+      {"neck", 2, Vec3(0, 15, 10)}, {"skull", 3, Vec3(0, 5, 10)},
+  };
+  for (const char* side : {"a", "b"}) {
+    const double x = side[0] == 'a' ? 8 : -8;
+    const int base = static_cast<int>(dog.size());
+    dog.push_back({std::string("hind_") + side, 0, Vec3(x, 0, 0)});
+    dog.push_back({std::string("hind_knee_") + side, base, Vec3(0, -28, 0)});
+    dog.push_back({std::string("hind_paw_") + side, base + 1, Vec3(0, -28, 0)});
+    dog.push_back({std::string("hind_claw_") + side, base + 2, Vec3(0, -4, 4)});
+    dog.push_back({std::string("fore_") + side, 2, Vec3(x, 0, 0)});
+    dog.push_back({std::string("fore_knee_") + side, base + 4, Vec3(0, -28, 0)});
+    dog.push_back({std::string("fore_paw_") + side, base + 5, Vec3(0, -28, 0)});
+  }
+  dog.push_back({"tail", 0, Vec3(0, 0, -10)});
+  dog.push_back({"tail_tip", static_cast<int>(dog.size()) - 1, Vec3(0, 0, -20)});
+  rig = FindRig(Still(dog));
+  ASSERT_FALSE(rig.ok());
+  const std::string m(rig.status().message());
+  EXPECT_NE(m.find("not a humanoid skeleton"), std::string::npos) << m;
+  EXPECT_NE(m.find("left_thigh"), std::string::npos) << m;
+  EXPECT_NE(m.find("does not stand like a person"), std::string::npos) << m;
+  // The same refusal through the edge every program uses.
+  auto binding = BindRig(DefaultModel(), Still(dog));
+  ASSERT_FALSE(binding.ok());
+  EXPECT_NE(std::string(binding.status().message()).find("not a humanoid"), std::string::npos);
+}
+
+std::string WriteText(const std::string& name, const std::string& text) {
+  const std::string path = (std::filesystem::temp_directory_path() / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+TEST(RigTest, RigMapNamesRolesExplicitly) {
+  std::map<std::string, std::string> odd;
+  int i = 0;
+  const Clip walk = Walk();
+  for (const std::string& name : walk.skeleton.names) odd[name] = "bone" + std::to_string(i++);
+  const Clip clip = Renamed(walk, odd);
+  const std::string path = WriteText("motionstyle_rig_map.json", R"({"left_thigh": "bone11", "right_thigh": "bone14",
+      "left_shin": "bone12", "right_shin": "bone15", "left_foot": "bone13", "right_foot": "bone16",
+      "left_upper_arm": "bone5", "right_upper_arm": "bone8", "left_forearm": "bone6", "right_forearm": "bone9",
+      "left_hand": "bone7", "right_hand": "bone10", "head": "bone4", "neck": "bone3"})");
+  auto map = ReadRigMap(path);
+  ASSERT_TRUE(map.ok()) << map.status();
+  RigOptions options;
+  options.map = *map;
+  auto rig = FindRig(clip, options);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->convention.rfind("map+", 0), 0u) << rig->convention;
+  EXPECT_EQ(rig->joint(Role::kLeftThigh), walk.skeleton.Find("UpperLeg_L"));
+  EXPECT_EQ(rig->joint(Role::kPelvis), walk.skeleton.Find("Hips"));  // from the limbs
+  EXPECT_EQ(rig->joint(Role::kChest), walk.skeleton.Find("Chest"));
+
+  auto bad = ReadRigMap(WriteText("motionstyle_bad_map.json", R"({"left_tigh": "bone11"})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("unknown role 'left_tigh'"), std::string::npos) << bad.status();
+  bad = ReadRigMap(WriteText("motionstyle_bad_map2.json", R"({"pelvis": 3})"));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("role 'pelvis': expected a joint name"), std::string::npos);
+  options.map = {{"pelvis", "nope"}};
+  rig = FindRig(clip, options);
+  ASSERT_FALSE(rig.ok());
+  EXPECT_NE(std::string(rig.status().message()).find("names joint 'nope', which the skeleton does not have"),
+            std::string::npos);
+  EXPECT_FALSE(ReadRigMap("/nonexistent/map.json").ok());
+}
+
+// `clip` as a Z-up file in metres would hold it: every offset, translation and rotation
+// turned by the Y-up -> Z-up rotation, lengths divided by 100.
+Clip ZUpMetres(const Clip& clip) {
+  const Quat r = Quat::FromTwoVectors(Vec3::UnitY(), Vec3::UnitZ());
+  Clip out = clip;
+  for (auto& o : out.skeleton.offsets) o = 0.01 * (r * o);
+  for (auto& e : out.skeleton.end_sites) e = 0.01 * (r * e);
+  for (auto& t : out.translations) t = 0.01 * (r * t);
+  for (auto& q : out.rotations) q = r * q * r.conjugate();
+  return out;
+}
+
+TEST(RigTest, ZUpMetresComeOutInTheirOwnAxisAndUnits) {
+  const Model& model = DefaultModel();
+  const Clip yup = Renamed(Walk(120), kMixamo, "Beta:");
+  const Clip zup = ZUpMetres(yup);
+  auto a = BindRig(model, yup), b = BindRig(model, zup);
+  ASSERT_TRUE(a.ok()) << a.status();
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ(b->user.rig.up, "+z");
+  EXPECT_EQ(b->user.rig.units, "m");
+  // Onto the model: the same motion, whichever way the file was written.
+  const Clip on_model_a = ToModelRig(*a, yup), on_model_b = ToModelRig(*b, zup);
+  const std::vector<Vec3> pa = WorldPositions(on_model_a), pb = WorldPositions(on_model_b);
+  double worst = 0;
+  for (std::size_t i = 0; i < pa.size(); ++i) worst = std::max(worst, (pa[i] - pb[i]).norm());
+  EXPECT_LT(worst, 1e-6) << "cm on the model's skeleton";
+  // And back: the Z-up metre result is the Y-up centimetre result converted by hand.
+  const Clip back_a = FromModelRig(*a, on_model_a, yup, {}), back_b = FromModelRig(*b, on_model_b, zup, {});
+  const Clip expected = ZUpMetres(back_a);
+  const std::vector<Vec3> pe = WorldPositions(expected), pz = WorldPositions(back_b);
+  worst = 0;
+  for (std::size_t i = 0; i < pe.size(); ++i) worst = std::max(worst, (pe[i] - pz[i]).norm());
+  EXPECT_LT(worst, 1e-8) << "metres on the Z-up rig";
+  EXPECT_EQ(back_b.skeleton.offsets, zup.skeleton.offsets);
+}
+
+}  // namespace
+}  // namespace motionstyle
