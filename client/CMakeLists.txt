@@ -6,7 +6,7 @@ add_library(motionstyle_client STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/src/channel_frames.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/latency_stats.cc)
 target_include_directories(motionstyle_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(motionstyle_client PUBLIC motionstyle_proto gRPC::grpc++ motionstyle_engine)
+target_link_libraries(motionstyle_client PUBLIC motionstyle_wire gRPC::grpc++ motionstyle_engine)
 
 # The command line's pieces, a library so tests/client_test.cc can test them.
 add_library(motionstyle_client_cli STATIC

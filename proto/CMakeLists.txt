@@ -15,3 +15,8 @@ protobuf_generate(TARGET motionstyle_proto LANGUAGE grpc GENERATE_EXTENSIONS .gr
                   IMPORT_DIRS ${CMAKE_CURRENT_SOURCE_DIR} PROTOC_OUT_DIR ${generated})
 # Generated code is not ours to keep warning-free.
 target_compile_options(motionstyle_proto PRIVATE -w)
+
+# The protocol's skeleton and rig options <-> the engine's types: shared by server and client.
+add_library(motionstyle_wire STATIC ${CMAKE_CURRENT_SOURCE_DIR}/wire/skeleton_wire.cc)
+target_include_directories(motionstyle_wire PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/wire)
+target_link_libraries(motionstyle_wire PUBLIC motionstyle_proto motionstyle_engine)

@@ -9,7 +9,7 @@ add_library(motionstyle_service STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/style_store.cc)
 target_include_directories(motionstyle_service PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(motionstyle_service
-  PUBLIC motionstyle_engine motionstyle_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC motionstyle_engine motionstyle_wire gRPC::grpc++ gRPC::grpc++_reflection
          prometheus-cpp::core prometheus-cpp::pull spdlog::spdlog
   PRIVATE absl::time nlohmann_json::nlohmann_json)
 

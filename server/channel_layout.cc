@@ -6,82 +6,21 @@
 #include "absl/strings/str_cat.h"
 
 namespace motionstyle::server {
-namespace {
 
-constexpr Channel kAllChannels[] = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
-                                    Channel::kXrotation, Channel::kYrotation, Channel::kZrotation};
-
-bool IsRotation(Channel c) { return c == Channel::kXrotation || c == Channel::kYrotation || c == Channel::kZrotation; }
-
-absl::StatusOr<Channel> ParseChannel(const std::string& name, const std::string& joint) {
-  for (Channel c : kAllChannels)
-    if (ChannelName(c) == name) return c;
-  return absl::InvalidArgumentError(
-      absl::StrCat("joint '", joint, "': unknown channel '", name, "' (expected Xposition ... Zrotation)"));
-}
-
-// A joint's channels from the message: known names, each at most once, rotations none or all.
-absl::StatusOr<std::vector<Channel>> ParseChannels(const v1::Joint& joint) {
-  std::vector<Channel> channels;
-  int rotations = 0;
-  for (const std::string& name : joint.channels()) {
-    auto channel = ParseChannel(name, joint.name());
-    if (!channel.ok()) return channel.status();
-    for (Channel seen : channels)
-      if (seen == *channel)
-        return absl::InvalidArgumentError(absl::StrCat("joint '", joint.name(), "': channel '", name, "' appears twice"));
-    rotations += IsRotation(*channel);
-    channels.push_back(*channel);
-  }
-  if (rotations != 0 && rotations != 3)
-    return absl::InvalidArgumentError(absl::StrCat("joint '", joint.name(), "' has ", rotations,
-                                                   " rotation channels: a joint rotates about all three axes or none"));
-  return channels;
-}
-
-// Joints of the message that differ from the model's, as text ("" when they match).
-std::string DescribeMismatch(const v1::Skeleton& skeleton, const FeatureLayout& model) {
+absl::StatusOr<InputLayout> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model) {
   Skeleton named;
   for (const v1::Joint& joint : skeleton.joints()) {
     named.names.push_back(joint.name());
     named.parents.push_back(joint.parent());
   }
-  return DescribeSkeletonMismatch(model, named);
+  InputLayout input;
+  input.model_skeleton = DescribeSkeletonMismatch(model, named).empty();
+  const Bvh model_layout = DefaultChannelLayout(model);
+  auto layout = BvhLayoutFromProto(skeleton, model.frame_rate, input.model_skeleton ? &model_layout : nullptr);
+  if (!layout.ok()) return layout.status();
+  input.layout = *std::move(layout);
+  return input;
 }
-
-}  // namespace
-
-void LayoutToProto(const Bvh& layout, v1::Skeleton* out) {
-  out->clear_joints();
-  for (const BvhJoint& joint : layout.joints) {
-    v1::Joint* j = out->add_joints();
-    j->set_name(joint.name);
-    j->set_parent(joint.parent);
-    for (int axis = 0; axis < 3; ++axis) j->add_offset(joint.offset[axis]);
-    for (Channel c : joint.channels) j->add_channels(std::string(ChannelName(c)));
-  }
-}
-
-absl::StatusOr<Bvh> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model) {
-  if (std::string mismatch = DescribeMismatch(skeleton, model); !mismatch.empty())
-    return absl::InvalidArgumentError(absl::StrCat("input skeleton is not the model's: ", mismatch));
-  Bvh bvh = DefaultChannelLayout(model);
-  for (int j = 0; j < skeleton.joints_size(); ++j) {
-    const v1::Joint& joint = skeleton.joints(j);
-    auto channels = ParseChannels(joint);
-    if (!channels.ok()) return channels.status();
-    bvh.joints[j].channels = *std::move(channels);
-    if (joint.offset_size() == 3) {
-      bvh.joints[j].offset = Vec3(joint.offset(0), joint.offset(1), joint.offset(2));
-    } else if (joint.offset_size() != 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("joint '", joint.name(), "': offset has ", joint.offset_size(), " values, expected 3 (or none)"));
-    }
-  }
-  if (ChannelsPerFrame(bvh) == 0) return absl::InvalidArgumentError("input skeleton has no channels");
-  return bvh;
-}
-
 
 int ChannelsPerFrame(const Bvh& layout) {
   int n = 0;

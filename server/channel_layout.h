@@ -19,17 +19,20 @@
 #include "motionstyle/feature_layout.h"
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/v1/style_service.pb.h"
+#include "skeleton_wire.h"
 
 namespace motionstyle::server {
 
-// Writes the layout's joints (names, parents, offsets, channel names) into `out`.
-void LayoutToProto(const Bvh& layout, v1::Skeleton* out);
-
-// A client's layout: the same joints as `model` (names and parents, in order; the error
-// names the joints that differ), channels from the message (names as BVH writes them; a
-// joint's rotation channels are none or all three axes), offsets from the message when
-// given (3 values) and the model's otherwise. INVALID_ARGUMENT naming the joint.
-absl::StatusOr<Bvh> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model);
+// A client's layout (the config's input_skeleton): either the model's joints (names and
+// parents in order, offsets optional: the model's by default) or any other rig, whose every
+// joint must give its offset and which the stream retargets (model_rig.h). Channels from the
+// message (names as BVH writes them; a joint's rotation channels are none or all three
+// axes). INVALID_ARGUMENT naming the joint.
+struct InputLayout {
+  Bvh layout;
+  bool model_skeleton = false;
+};
+absl::StatusOr<InputLayout> LayoutFromProto(const v1::Skeleton& skeleton, const FeatureLayout& model);
 
 // Values per frame in `layout`.
 int ChannelsPerFrame(const Bvh& layout);

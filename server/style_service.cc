@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <utility>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "absl/strings/str_cat.h"
 #include "channel_layout.h"
 #include "logging.h"
+#include "motionstyle/model_rig.h"
 #include "motionstyle/stream_stylizer.h"
 
 namespace motionstyle::server {
@@ -145,6 +147,16 @@ struct StyleServiceImpl::Stream {
   std::shared_ptr<const StoredStyle> source_prior;
   std::unique_ptr<StreamStylizer> stylizer;
   Bvh layout;
+  // A rig that is not the model's skeleton: bound (up axis, floor) on the first frames,
+  // retargeted onto the model and back; the recent input frames give the output's unmapped
+  // joints (fingers, helpers) at the source time each output frame shows.
+  bool retarget = false;
+  RigOptions rig_options;
+  std::optional<RigBinding> rig;
+  Clip recent_input;
+  long recent_first = 0;  // stream index of recent_input's first frame
+  // Enough input for any output frame still to come: the lookahead plus the elastic drift.
+  int keep_input_frames = 0;
   std::unique_ptr<FrameDecoder> decoder;
   std::unique_ptr<FrameEncoder> encoder;
   ArrivalLog arrivals;
@@ -184,7 +196,7 @@ Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::Ge
   if (Status auth = Authorize(*context); !auth.ok()) return scope.Finish(auth);
   response->set_model_id(model_.id);
   response->set_frame_rate(model_.layout.frame_rate);
-  LayoutToProto(default_layout_, response->mutable_skeleton());
+  *response->mutable_skeleton() = SkeletonProtoFromBvh(default_layout_);
   response->set_channels_per_frame(ChannelsPerFrame(default_layout_));
   response->set_lookahead_frames(lookahead_);
   response->set_low_latency_lookahead_frames(low_latency_lookahead_);
@@ -196,6 +208,8 @@ Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::Ge
   limits->set_max_style_frames(options_.max_style_frames);
   limits->set_min_style_frames(DefaultPatchFrames(model_.layout.frame_rate));
   for (const auto& [key, value] : model_.provenance) (*response->mutable_provenance())[key] = value;
+  for (int r = 0; r < kNumRoles; ++r) response->add_roles(std::string(RoleName(static_cast<Role>(r))));
+  for (const std::string& name : RigConventionNames()) response->add_rig_conventions(name);
   return scope.Finish(Status::OK);
 }
 
@@ -222,15 +236,11 @@ Status StyleServiceImpl::DoRegisterStyle(const v1::RegisterStyleRequest& request
     return Invalid("give the style as bvh_text or frames");
   }
   if (!clip.ok()) return FromAbsl(clip.status());
-  if (std::string mismatch = DescribeSkeletonMismatch(model_.layout, clip->skeleton); !mismatch.empty())
-    return Invalid(absl::StrCat("the style's skeleton is not the model's: ", mismatch));
-  // Canonical frames: the model's rate, whatever the file's.
+  // Canonical frames: the model's skeleton and rate, whatever the file's rig and rate.
+  auto canonical = CanonicalClip(model_, *clip, RigOptionsFromProto(request.rig()));
+  if (!canonical.ok()) return Invalid(absl::StrCat("the style clip: ", canonical.status().message()));
+  *clip = *std::move(canonical);
   const double rate = model_.layout.frame_rate;
-  if (std::abs(clip->frame_rate - rate) > 1e-6 * rate) *clip = Resample(*clip, rate);
-  const int min_frames = DefaultPatchFrames(rate);
-  if (clip->num_frames < min_frames)
-    return Invalid(absl::StrCat("the style clip is too short: ", clip->num_frames, " frames at ", rate,
-                                " frames/s, at least ", min_frames, " (one patch)"));
   if (clip->num_frames > options_.max_style_frames)
     return Invalid(absl::StrCat("the style clip is too long: ", clip->num_frames, " frames at ", rate,
                                 " frames/s, at most ", options_.max_style_frames));
@@ -363,6 +373,7 @@ class StyleServiceImpl::StylizeReactor final
     stream_.flush_time = Now();
     std::vector<StreamFrame> tail;
     stream_.stylizer->Finish(&tail);
+    if (stream_.retarget) service_.ToInputRig(stream_, &tail);
     response_.Clear();
     if (absl::Status encoded = stream_.encoder->Encode(tail, response_.mutable_frames()); !encoded.ok())
       return End(FromAbsl(encoded));
@@ -427,17 +438,26 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   }
 
   if (config.has_input_skeleton() && config.input_skeleton().joints_size() > 0) {
-    auto layout = LayoutFromProto(config.input_skeleton(), model_.layout);
-    if (!layout.ok()) return FromAbsl(layout.status());
-    stream->layout = *std::move(layout);
+    auto input = LayoutFromProto(config.input_skeleton(), model_.layout);
+    if (!input.ok()) return FromAbsl(input.status());
+    stream->layout = std::move(input->layout);
+    stream->retarget = !input->model_skeleton;
   } else {
     stream->layout = default_layout_;
+  }
+  if (stream->retarget) {
+    // Refuse a skeleton that is no humanoid now, not at the first frames.
+    stream->rig_options = RigOptionsFromProto(config.input_rig());
+    auto rig = FindRig(RestClip(SkeletonFromBvh(stream->layout), 1, model_.layout.frame_rate), stream->rig_options);
+    if (!rig.ok()) return Invalid(absl::StrCat("input skeleton: ", rig.status().message()));
   }
   auto stylizer = StreamStylizer::Create(model_, std::move(banks), std::move(weights), options);
   if (!stylizer.ok()) return FromAbsl(stylizer.status());
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
+  stream->keep_input_frames =
+      stream->lookahead + static_cast<int>(std::ceil((options.max_warp_seconds + 1) * stream->frame_rate));
   auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate);
   if (!decoder.ok()) return FromAbsl(decoder.status());
   stream->decoder = std::make_unique<FrameDecoder>(*std::move(decoder));
@@ -459,7 +479,15 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
     return Status(StatusCode::RESOURCE_EXHAUSTED,
                   absl::StrCat("the stream is past its limit of ", options_.max_stream_frames, " frames"));
   std::vector<StreamFrame> out;
-  if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) return FromAbsl(pushed);
+  if (stream->retarget) {
+    if (Status bound = BindStreamRig(*clip, stream); !bound.ok()) return bound;
+    RememberInput(*clip, stream);
+    if (absl::Status pushed = stream->stylizer->Push(ToModelRig(*stream->rig, *clip), &out); !pushed.ok())
+      return FromAbsl(pushed);
+    ToInputRig(*stream, &out);
+  } else if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) {
+    return FromAbsl(pushed);
+  }
   stream->arrivals.Add(clip->num_frames, arrival);
   const int before = response->frames_size();
   if (absl::Status encoded = stream->encoder->Encode(out, response->mutable_frames()); !encoded.ok())
@@ -469,6 +497,52 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   for (int i = before; i < response->frames_size(); ++i)
     response->mutable_frames(i)->set_released_by_frame(stream->arrivals.count() - 1);
   return Status::OK;
+}
+
+Status StyleServiceImpl::BindStreamRig(const Clip& first, Stream* stream) const {
+  if (stream->rig) return Status::OK;
+  auto binding = BindRig(model_, first, stream->rig_options);
+  if (!binding.ok()) return Invalid(absl::StrCat("input skeleton: ", binding.status().message()));
+  stream->rig = *std::move(binding);
+  stream->recent_input = RestClip(first.skeleton, 0, first.frame_rate);
+  return Status::OK;
+}
+
+void StyleServiceImpl::RememberInput(const Clip& frames, Stream* stream) const {
+  const int keep = stream->keep_input_frames;
+  Clip& recent = stream->recent_input;
+  const std::size_t joints = static_cast<std::size_t>(recent.num_joints());
+  recent.rotations.insert(recent.rotations.end(), frames.rotations.begin(), frames.rotations.end());
+  recent.translations.insert(recent.translations.end(), frames.translations.begin(), frames.translations.end());
+  recent.num_frames += frames.num_frames;
+  if (recent.num_frames > 2 * keep) {
+    const int drop = recent.num_frames - keep;
+    recent.rotations.erase(recent.rotations.begin(), recent.rotations.begin() + drop * joints);
+    recent.translations.erase(recent.translations.begin(), recent.translations.begin() + drop * joints);
+    recent.num_frames = keep;
+    stream->recent_first += drop;
+  }
+}
+
+void StyleServiceImpl::ToInputRig(const Stream& stream, std::vector<StreamFrame>* frames) const {
+  if (frames->empty()) return;
+  const Skeleton& skeleton = model_.layout.skeleton;
+  const std::size_t joints = static_cast<std::size_t>(skeleton.num_joints());
+  Clip on_model = RestClip(skeleton, static_cast<int>(frames->size()), model_.layout.frame_rate);
+  std::vector<double> times;  // seconds of recent_input
+  for (std::size_t f = 0; f < frames->size(); ++f) {
+    const StreamFrame& frame = (*frames)[f];
+    std::copy(frame.rotations.begin(), frame.rotations.end(), on_model.rotations.begin() + f * joints);
+    std::copy(frame.translations.begin(), frame.translations.end(), on_model.translations.begin() + f * joints);
+    times.push_back(frame.source_time - stream.recent_first / model_.layout.frame_rate);
+  }
+  const Clip out = FromModelRig(*stream.rig, on_model, stream.recent_input, times);
+  const std::size_t out_joints = static_cast<std::size_t>(out.num_joints());
+  for (std::size_t f = 0; f < frames->size(); ++f) {
+    StreamFrame& frame = (*frames)[f];
+    frame.rotations.assign(out.rotations.begin() + f * out_joints, out.rotations.begin() + (f + 1) * out_joints);
+    frame.translations.assign(out.translations.begin() + f * out_joints, out.translations.begin() + (f + 1) * out_joints);
+  }
 }
 
 Status StyleServiceImpl::ApplyControl(const v1::Control& control, Stream* stream) {

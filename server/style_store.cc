@@ -22,50 +22,11 @@ namespace fs = std::filesystem;
 
 constexpr char kExtension[] = ".safetensors";
 
-// FNV-1a, 64 bits, fed byte by byte with little-endian integers.
-class Fnv1a {
- public:
-  void Add(std::uint64_t value) {
-    for (int i = 0; i < 8; ++i) {
-      hash_ ^= (value >> (8 * i)) & 0xff;
-      hash_ *= 0x100000001b3ull;
-    }
-  }
-  void Add(const std::string& text) {
-    Add(static_cast<std::uint64_t>(text.size()));
-    for (unsigned char c : text) {
-      hash_ ^= c;
-      hash_ *= 0x100000001b3ull;
-    }
-  }
-  // Quantised to 1e-6 so that values that went through text and back hash alike.
-  void AddQuantised(double v) { Add(static_cast<std::uint64_t>(std::llround(v * 1e6))); }
-  std::uint64_t value() const { return hash_; }
-
- private:
-  std::uint64_t hash_ = 0xcbf29ce484222325ull;
-};
-
 StyleSummary SummaryOf(const StoredStyle& style) {
   return {style.id, style.name, style.bank.clip_frames, style.bank.cadence, style.bank.MemoryBytes()};
 }
 
 }  // namespace
-
-std::string StyleIdOf(const std::string& model_id, const Clip& clip) {
-  Fnv1a h;
-  h.Add(model_id);
-  h.Add(static_cast<std::uint64_t>(clip.num_joints()));
-  h.Add(static_cast<std::uint64_t>(clip.num_frames));
-  for (std::size_t i = 0; i < clip.rotations.size(); ++i) {
-    // q and -q are one rotation: hash the one with w >= 0.
-    const Quat& q = clip.rotations[i];
-    const double sign = q.w() < 0 ? -1 : 1;
-    for (double v : {q.w(), q.x(), q.y(), q.z()}) h.AddQuantised(sign * v);
-    for (int axis = 0; axis < 3; ++axis) h.AddQuantised(clip.translations[i][axis]);
-  }
-  return absl::StrFormat("sty_%016x", h.value());
-}
 
 bool IsStyleId(const std::string& id) {
   if (id.size() != 20 || id.compare(0, 4, "sty_") != 0) return false;

@@ -48,12 +48,7 @@ struct StyleSummary {
   std::size_t memory_bytes = 0;
 };
 
-// "sty_" + 16 lowercase hex digits: the FNV-1a 64-bit hash of the model id, the joint and
-// frame counts and every frame's rotations (sign chosen with w >= 0) and translations
-// quantised to 1e-6. `clip` must be at the model's frame rate (canonical frames).
-std::string StyleIdOf(const std::string& model_id, const Clip& clip);
-
-// True for strings of the form StyleIdOf returns.
+// True for strings of the form StyleIdOf (style_bank.h) returns.
 bool IsStyleId(const std::string& id);
 
 class StyleStore {

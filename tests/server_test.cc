@@ -253,16 +253,18 @@ TEST_F(ServerTest, RegisterErrorsSayWhatIsWrong) {
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
     EXPECT_THAT(status.error_message(), HasSubstr("bvh_text:4"));
   }
-  {  // Another skeleton: the joint is named.
-    Bvh bvh = ToBvh(SwingClip(TheModel(), 60, 1.8, 0.4));
-    bvh.joints[5].name = "Kopf";
+  {  // A skeleton that is no humanoid: the missing roles are named.
+    const std::string snake =
+        "HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        " JOINT b\n {\n  OFFSET 0 0 10\n  CHANNELS 3 Zrotation Xrotation Yrotation\n  End Site\n  {\n   OFFSET 0 0 10\n"
+        "  }\n }\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n";
     grpc::ClientContext context;
     v1::RegisterStyleRequest request;
-    request.set_bvh_text(FormatBvh(bvh));
+    request.set_bvh_text(snake);
     const grpc::Status status = stub_->RegisterStyle(&context, request, &info);
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-    EXPECT_THAT(status.error_message(), HasSubstr("Head"));
-    EXPECT_THAT(status.error_message(), HasSubstr("Kopf"));
+    EXPECT_THAT(status.error_message(), HasSubstr("not a humanoid skeleton"));
+    EXPECT_THAT(status.error_message(), HasSubstr("left_thigh"));
   }
   {  // Too short.
     const grpc::Status status = RegisterBvh(*stub_, SwingClip(TheModel(), 10, 1.8, 0.4), "", &info);
@@ -401,13 +403,28 @@ TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
     config.set_strength(1.5);
     EXPECT_EQ(run({ConfigMessage(config)}).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   }
-  {  // Input skeleton that is not the model's.
+  {  // An input skeleton that is no humanoid: refused at the config, naming the roles.
     v1::StylizeConfig config = ConfigFor(style);
-    server::LayoutToProto(Layout(), config.mutable_input_skeleton());
-    config.mutable_input_skeleton()->mutable_joints(14)->set_name("Thigh_L");
+    for (int j = 0; j < 3; ++j) {
+      v1::Joint* joint = config.mutable_input_skeleton()->add_joints();
+      joint->set_name("segment" + std::to_string(j));
+      joint->set_parent(j - 1);
+      for (double v : {0.0, 0.0, 10.0}) joint->add_offset(v);
+      for (const char* c : {"Zrotation", "Xrotation", "Yrotation"}) joint->add_channels(c);
+    }
     const grpc::Status status = run({ConfigMessage(config)});
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
-    EXPECT_THAT(status.error_message(), HasSubstr("UpperLeg_L"));
+    EXPECT_THAT(status.error_message(), HasSubstr("not a humanoid skeleton"));
+    EXPECT_THAT(status.error_message(), HasSubstr("right_shin"));
+  }
+  {  // Another rig without its offsets.
+    v1::StylizeConfig config = ConfigFor(style);
+    *config.mutable_input_skeleton() = SkeletonProtoFromBvh(Layout());
+    config.mutable_input_skeleton()->mutable_joints(14)->set_name("Beta:UpperLeg_L");
+    config.mutable_input_skeleton()->mutable_joints(3)->clear_offset();
+    const grpc::Status status = run({ConfigMessage(config)});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(), HasSubstr("offset has 0 values, expected 3"));
   }
 }
 
@@ -515,7 +532,7 @@ TEST_F(ServerTest, InputSkeletonWithItsOwnChannelLayout) {
     joint.channels = {Channel::kXposition, Channel::kYposition, Channel::kZposition,
                       Channel::kYrotation, Channel::kXrotation, Channel::kZrotation};
   v1::StylizeConfig config = ConfigFor(style);
-  server::LayoutToProto(layout, config.mutable_input_skeleton());
+  *config.mutable_input_skeleton() = SkeletonProtoFromBvh(layout);
   const Clip source = SwingClip(TheModel(), 60, 1.6, 0.3);
   auto bvh = BvhFromClip(source, layout);
   ASSERT_TRUE(bvh.ok()) << bvh.status();
@@ -534,6 +551,58 @@ TEST_F(ServerTest, InputSkeletonWithItsOwnChannelLayout) {
     }
   ASSERT_TRUE(stream->Finish().ok());
   EXPECT_GT(frames, 30);
+}
+
+// The model's skeleton under other names ("Beta:Hips", ...): a rig the server must retarget.
+Bvh OtherRig(const Bvh& bvh) {
+  Bvh renamed = bvh;
+  for (BvhJoint& joint : renamed.joints) joint.name = "Beta:" + joint.name;
+  return renamed;
+}
+
+TEST_F(ServerTest, StylesAndStreamsOnAnotherRig) {
+  // A style registered on another rig is retargeted onto the model's skeleton.
+  v1::StyleInfo info;
+  grpc::ClientContext register_context;
+  v1::RegisterStyleRequest request;
+  request.set_bvh_text(FormatBvh(OtherRig(ToBvh(SwingClip(TheModel(), 90, 2.4, 0.6)))));
+  const grpc::Status registered = stub_->RegisterStyle(&register_context, request, &info);
+  ASSERT_TRUE(registered.ok()) << registered.error_message();
+  EXPECT_EQ(info.frames(), 90);
+
+  // A stream on that rig: output frames in its own layout, on its own bones.
+  const Bvh source = OtherRig(ToBvh(SwingClip(TheModel(), 90, 1.6, 0.3)));
+  v1::StylizeConfig config = ConfigFor(info.style_id());
+  *config.mutable_input_skeleton() = SkeletonProtoFromBvh(source);
+  grpc::ClientContext context;
+  auto stream = stub_->Stylize(&context);
+  ASSERT_TRUE(stream->Write(ConfigMessage(config)));
+  for (int f = 0; f < source.num_frames(); f += 8)
+    ASSERT_TRUE(stream->Write(FramesMessage(WireFrames(source, f, std::min(8, source.num_frames() - f)))));
+  stream->WritesDone();
+  v1::StylizeResponse response;
+  std::vector<double> values;
+  while (stream->Read(&response))
+    for (const v1::OutputFrame& frame : response.frames()) {
+      ASSERT_EQ(frame.values_size(), source.num_channels());
+      values.insert(values.end(), frame.values().begin(), frame.values().end());
+    }
+  const grpc::Status status = stream->Finish();
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  Bvh out = source;
+  const int frames = static_cast<int>(values.size()) / source.num_channels();
+  ASSERT_GT(frames, 60);
+  out.motion = Eigen::Map<const MotionMatrix>(values.data(), frames, source.num_channels());
+  auto out_clip = ClipFromBvh(out);
+  ASSERT_TRUE(out_clip.ok()) << out_clip.status();
+  auto source_clip = ClipFromBvh(source);
+  EXPECT_TRUE(AllFinite(*out_clip));
+  EXPECT_LT(MaxBoneLengthError(*out_clip, *source_clip), 1e-6);
+  // The streamed frames move like the source does: the pelvis travels as far.
+  const int pelvis = 1;
+  const Vec3 travelled = out_clip->translation(frames - 1, pelvis) - out_clip->translation(0, pelvis);
+  const Vec3 expected = source_clip->translation(source.num_frames() - 1, pelvis) - source_clip->translation(0, pelvis);
+  EXPECT_LT((travelled - expected).norm(), 0.2 * expected.norm() + 5);
 }
 
 TEST(ServerStoreTest, ARestartKeepsTheStyles) {

@@ -33,16 +33,38 @@ struct StylizeArgs {
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0";
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false;
+  std::string map;
+  ms::RigOptions rig;
 };
 
+// --map, --units, --up: how the server finds the roles of a rig that is not the model's.
+void AddRigOptions(CLI::App* cmd, std::string* map, ms::RigOptions* rig) {
+  cmd->add_option("--map", *map, "rig map: JSON of role -> joint name (roles it leaves out: by naming convention)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--units", rig->units, "length unit of the file")
+      ->check(CLI::IsMember({"auto", "cm", "m", "mm", "dm", "in"}))->capture_default_str();
+  cmd->add_option("--up", rig->up, "up axis of the file")
+      ->check(CLI::IsMember({"auto", "y", "z", "x", "-y", "-z", "-x"}))->capture_default_str();
+}
+
+// The rig options with the map file read.
+absl::StatusOr<ms::RigOptions> ReadRigOptions(const std::string& map, ms::RigOptions rig) {
+  if (map.empty()) return rig;
+  auto roles = ms::ReadRigMap(map);
+  if (!roles.ok()) return roles.status();
+  rig.map = *std::move(roles);
+  return rig;
+}
+
 void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
-  cmd->add_option("--in", a->in, "source clip (BVH)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--in", a->in, "source clip (BVH) on any humanoid rig")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "output BVH, in the input's hierarchy and channels")->required();
   cmd->add_flag("--realtime", a->realtime, "send one frame per message at the frame rate, as a game would");
   cmd->add_option("--strength", a->strength, "style strength in [0, 1] (default 1)")->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--rigid", a->rigid, "no elastic stretching (keeps the source's timing)");
   cmd->add_flag("--low-latency", a->low_latency, "the server's low-latency mode (smaller lookahead)");
   cmd->add_option("--max-warp", a->max_warp, "cap on accumulated elastic drift, e.g. 2s (0: server default)");
+  AddRigOptions(cmd, &a->map, &a->rig);
 }
 
 int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<double>& weights) {
@@ -55,6 +77,9 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.rigid = a.rigid;
   options.low_latency = a.low_latency;
   options.realtime = a.realtime;
+  auto rig = ReadRigOptions(a.map, a.rig);
+  if (!rig.ok()) return Fail(rig.status());
+  options.input_rig = *std::move(rig);
   auto warp = ms::cli::ParseSeconds(a.max_warp);
   if (!warp.ok()) return Fail(warp.status());
   options.max_warp_seconds = *warp;
@@ -104,9 +129,11 @@ int main(int argc, char** argv) {
   info->add_flag("--json", info_json, "print the ModelInfo as JSON");
   auto* health = app.add_subcommand("health", "grpc.health.v1 Check: exit 0 when SERVING, 1 otherwise");
   auto* reg = app.add_subcommand("register", "register a style clip and print its id");
-  std::string reg_file, reg_name;
-  reg->add_option("FILE", reg_file, "style clip (BVH) on the model's skeleton")->required()->check(CLI::ExistingFile);
+  std::string reg_file, reg_name, reg_map;
+  ms::RigOptions reg_rig;
+  reg->add_option("FILE", reg_file, "style clip (BVH) on any humanoid rig")->required()->check(CLI::ExistingFile);
   reg->add_option("--name", reg_name, "a name for people (default: the file's stem)");
+  AddRigOptions(reg, &reg_map, &reg_rig);
   auto* styles = app.add_subcommand("styles", "list the registered styles");
   auto* del = app.add_subcommand("delete", "delete a registered style");
   std::string del_id;
@@ -185,6 +212,8 @@ int main(int argc, char** argv) {
                             {"max_style_frames", m->limits().max_style_frames()},
                             {"min_style_frames", m->limits().min_style_frames()}}}};
       for (const auto& [k, v] : m->provenance()) j["provenance"][k] = v;
+      j["roles"] = std::vector<std::string>(m->roles().begin(), m->roles().end());
+      j["rig_conventions"] = std::vector<std::string>(m->rig_conventions().begin(), m->rig_conventions().end());
       std::cout << j.dump(2) << "\n";
       return 0;
     }
@@ -198,6 +227,13 @@ int main(int argc, char** argv) {
                 "%d..%d frames\n",
                 l.max_frames_per_message(), l.max_message_bytes(), static_cast<long long>(l.max_stream_frames()),
                 l.max_concurrent_streams(), l.min_style_frames(), l.max_style_frames());
+    const auto join = [](const auto& list) {
+      std::string out;
+      for (const std::string& item : list) out += (out.empty() ? "" : " ") + item;
+      return out;
+    };
+    std::printf("rigs           any humanoid rig; conventions: %s\n", join(m->rig_conventions()).c_str());
+    std::printf("roles          %s\n", join(m->roles()).c_str());
     for (const auto& [k, v] : m->provenance()) std::printf("provenance     %s: %s\n", k.c_str(), v.c_str());
     return 0;
   }
@@ -208,7 +244,9 @@ int main(int argc, char** argv) {
     return *status == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
   }
   if (reg->parsed()) {
-    auto style = client.RegisterStyleFile(reg_file, reg_name);
+    auto rig = ReadRigOptions(reg_map, reg_rig);
+    if (!rig.ok()) return Fail(rig.status());
+    auto style = client.RegisterStyleFile(reg_file, reg_name, *rig);
     if (!style.ok()) return Fail(style.status());
     std::printf("%s\t%s\t%d frames\t%.3f steps/s\n", style->style_id().c_str(), style->name().c_str(),
                 style->frames(), style->cadence());

@@ -6,18 +6,6 @@
 
 namespace motionstyle {
 
-v1::Skeleton SkeletonProtoFromBvh(const Bvh& bvh) {
-  v1::Skeleton skeleton;
-  for (const BvhJoint& joint : bvh.joints) {
-    v1::Joint* out = skeleton.add_joints();
-    out->set_name(joint.name);
-    out->set_parent(joint.parent);
-    for (int a = 0; a < 3; ++a) out->add_offset(joint.offset[a]);
-    for (Channel channel : joint.channels) out->add_channels(std::string(ChannelName(channel)));
-  }
-  return skeleton;
-}
-
 bool SameChannelLayout(const v1::Skeleton& skeleton, const Bvh& bvh) {
   if (skeleton.joints_size() != static_cast<int>(bvh.joints.size())) return false;
   for (int j = 0; j < skeleton.joints_size(); ++j) {

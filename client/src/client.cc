@@ -183,19 +183,23 @@ absl::StatusOr<v1::StyleInfo> Client::Register(const v1::RegisterStyleRequest& r
   return info;
 }
 
-absl::StatusOr<v1::StyleInfo> Client::RegisterStyleFile(const std::string& path, const std::string& name) {
+absl::StatusOr<v1::StyleInfo> Client::RegisterStyleFile(const std::string& path, const std::string& name,
+                                                        const RigOptions& rig) {
   auto text = ReadTextFile(path);
   if (!text.ok()) return text.status();
   v1::RegisterStyleRequest request;
   request.set_bvh_text(std::move(*text));
   request.set_name(name.empty() ? std::filesystem::path(path).stem().string() : name);
+  *request.mutable_rig() = RigOptionsToProto(rig);
   return Register(request, path);
 }
 
-absl::StatusOr<v1::StyleInfo> Client::RegisterStyleText(const std::string& bvh_text, const std::string& name) {
+absl::StatusOr<v1::StyleInfo> Client::RegisterStyleText(const std::string& bvh_text, const std::string& name,
+                                                        const RigOptions& rig) {
   v1::RegisterStyleRequest request;
   request.set_bvh_text(bvh_text);
   request.set_name(name);
+  *request.mutable_rig() = RigOptionsToProto(rig);
   return Register(request, "");
 }
 
@@ -320,6 +324,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
   config.set_low_latency(options.low_latency);
   config.set_max_warp_seconds(options.max_warp_seconds);
   if (!SameChannelLayout(info->skeleton(), input)) *config.mutable_input_skeleton() = SkeletonProtoFromBvh(input);
+  *config.mutable_input_rig() = RigOptionsToProto(options.input_rig);
 
   // Frames travel at the model's rate: resample the input when it has another.
   const bool resample = std::abs(input.frame_time * fps - 1) > 1e-6;

@@ -22,11 +22,6 @@ constexpr double kDropTolerance = 1e-6;
 // Below this many frames WorldPositions stays on one thread: the pool costs more than FK.
 constexpr int kMinFramesToParallelise = 64;
 
-bool IsRotation(Channel channel) {
-  return channel == Channel::kXrotation || channel == Channel::kYrotation ||
-         channel == Channel::kZrotation;
-}
-
 // 0 = X, 1 = Y, 2 = Z, for position and rotation channels alike.
 int Axis(Channel channel) {
   switch (channel) {

@@ -1,5 +1,7 @@
 #include "motionstyle/model_rig.h"
 
+#include <cmath>
+
 #include "motionstyle/feature_layout.h"
 
 namespace motionstyle {
@@ -34,6 +36,15 @@ absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const R
 Clip ToModelRig(const RigBinding& binding, const Clip& clip) {
   if (!binding.retargeted) return clip;
   return Retarget(clip, binding.user, binding.user_floor, binding.model, binding.model_floor);
+}
+
+absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const RigOptions& options) {
+  auto binding = BindRig(model, clip, options);
+  if (!binding.ok()) return binding.status();
+  Clip canonical = ToModelRig(*binding, clip);
+  const double rate = model.layout.frame_rate;
+  if (std::abs(canonical.frame_rate - rate) > 1e-6 * rate) canonical = Resample(canonical, rate);
+  return canonical;
 }
 
 Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,

@@ -425,6 +425,12 @@ absl::Status Invalid(const std::string& message) { return absl::InvalidArgumentE
 
 std::string_view RoleName(Role role) { return kRoleNames[static_cast<int>(role)]; }
 
+std::vector<std::string> RigConventionNames() {
+  std::vector<std::string> names;
+  for (const Convention& c : Conventions()) names.emplace_back(c.name);
+  return names;
+}
+
 bool RoleRequired(Role role) {
   switch (role) {
     case Role::kChest: case Role::kNeck: case Role::kHead:

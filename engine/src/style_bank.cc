@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "motionstyle/features.h"
+#include "motionstyle/fnv1a.h"
 #include "motionstyle/gait.h"
 #include "motionstyle/mirror.h"
 #include "motionstyle/motion_codec.h"
@@ -76,8 +77,9 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
     resampled = Resample(style, layout.frame_rate);
   const Clip& clip = resampled ? *resampled : style;
   if (clip.num_frames < patch_frames)
-    return absl::InvalidArgumentError(absl::StrCat("style clip has ", clip.num_frames, " frames at ", layout.frame_rate,
-                                                   " frames/s, shorter than one patch of ", patch_frames, " frames"));
+    return absl::InvalidArgumentError(absl::StrCat("style clip is too short: ", clip.num_frames, " frames at ",
+                                                   layout.frame_rate, " frames/s, shorter than one patch of ",
+                                                   patch_frames, " frames"));
   // The clip and its mirror are independent until the statistics: one thread each when two
   // are free (a registration's latency), the same work in turn otherwise.
   absl::StatusOr<Features> halves[2];
@@ -223,6 +225,21 @@ absl::StatusOr<StyleBank> LoadStyleBank(const std::string& path) {
   auto file = ReadTensorFile(path);
   if (!file.ok()) return file.status();
   return StyleBankFromTensorFile(*file, path);
+}
+
+std::string StyleIdOf(const std::string& model_id, const Clip& canonical) {
+  Fnv1a h;
+  h.Add(model_id);
+  h.Add(static_cast<std::uint64_t>(canonical.num_joints()));
+  h.Add(static_cast<std::uint64_t>(canonical.num_frames));
+  for (std::size_t i = 0; i < canonical.rotations.size(); ++i) {
+    // q and -q are one rotation: hash the one with w >= 0.
+    const Quat& q = canonical.rotations[i];
+    const double sign = q.w() < 0 ? -1 : 1;
+    for (double v : {q.w(), q.x(), q.y(), q.z()}) h.AddQuantised(sign * v);
+    for (int axis = 0; axis < 3; ++axis) h.AddQuantised(canonical.translations[i][axis]);
+  }
+  return absl::StrFormat("sty_%016x", h.value());
 }
 
 }  // namespace motionstyle

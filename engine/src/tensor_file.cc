@@ -10,6 +10,8 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "motionstyle/fnv1a.h"
+
 #include "absl/strings/str_cat.h"
 
 namespace motionstyle {
@@ -22,13 +24,10 @@ constexpr std::uint64_t kMaxHeaderBytes = 64 << 20;
 std::size_t DTypeSize(DType d) { return d == DType::kF32 ? 4 : 8; }
 const char* DTypeName(DType d) { return d == DType::kF32 ? "F32" : "F64"; }
 
-std::uint64_t Fnv1a(const std::string& bytes, std::size_t begin) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (std::size_t i = begin; i < bytes.size(); ++i) {
-    h ^= static_cast<unsigned char>(bytes[i]);
-    h *= 1099511628211ull;
-  }
-  return h;
+std::uint64_t Checksum(const std::string& bytes, std::size_t begin) {
+  Fnv1a h(Fnv1a::kFileBasis);
+  h.AddBytes(std::string_view(bytes).substr(begin));
+  return h.value();
 }
 
 std::string Hex(std::uint64_t v) {
@@ -70,7 +69,7 @@ absl::Status WriteTensorFile(const TensorFile& file, const std::string& path) {
     header[name] = {{"dtype", DTypeName(tensor.dtype)}, {"shape", tensor.shape}, {"data_offsets", {begin, data.size()}}};
   }
   json metadata = file.metadata;
-  metadata["checksum"] = Hex(Fnv1a(data, 0));
+  metadata["checksum"] = Hex(Checksum(data, 0));
   header["__metadata__"] = metadata;
   std::string text = header.dump();
   text.append((8 - text.size() % 8) % 8, ' ');  // the spec pads the header to 8 bytes
@@ -174,7 +173,7 @@ absl::StatusOr<TensorFile> ReadTensorFile(const std::string& path) {
   if (covered != data_size)
     return fail(absl::StrCat("expected ", covered, " bytes of tensor data, got ", data_size));
   if (auto it = file.metadata.find("checksum"); it != file.metadata.end()) {
-    const std::string actual = Hex(Fnv1a(bytes, data_begin));
+    const std::string actual = Hex(Checksum(bytes, data_begin));
     if (it->second != actual)
       return fail(absl::StrCat("checksum mismatch: expected ", it->second, ", got ", actual, " (corrupt file)"));
   }

@@ -1,5 +1,7 @@
 #include "motionstyle/training_data.h"
 
+#include "motionstyle/fnv1a.h"
+
 #include <algorithm>
 #include <filesystem>
 
@@ -29,9 +31,9 @@ absl::StatusOr<std::vector<std::string>> FindBvhFiles(const std::vector<std::str
 }
 
 bool IsValidationFile(const std::string& file_name, double fraction) {
-  std::uint64_t h = 1469598103934665603ull;  // FNV-1a: stable across platforms and runs
-  for (unsigned char c : file_name) h = (h ^ c) * 1099511628211ull;
-  return static_cast<double>(h % 10000) < fraction * 10000;
+  Fnv1a h(Fnv1a::kFileBasis);  // stable across platforms and runs
+  h.AddBytes(file_name);
+  return static_cast<double>(h.value() % 10000) < fraction * 10000;
 }
 
 absl::StatusOr<TrainingData> LoadTrainingData(const std::vector<std::string>& folders, double validation_fraction,

@@ -12,12 +12,9 @@
 #include "absl/status/statusor.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/v1/style_service.pb.h"
+#include "skeleton_wire.h"
 
 namespace motionstyle {
-
-// The hierarchy of `bvh` as the protocol's Skeleton: names, parents, offsets and channel
-// names in file order (End Sites are not part of the protocol's skeleton).
-v1::Skeleton SkeletonProtoFromBvh(const Bvh& bvh);
 
 // True when `bvh` has exactly the joints (names, parents) and channels (names, order) of
 // `skeleton`, i.e. its motion rows can be sent without an input_skeleton. Offsets are not

@@ -36,6 +36,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "motionstyle/async_stylize_stream.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/rig.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
 
 namespace motionstyle {
@@ -120,6 +121,9 @@ struct StylizeClipOptions {
   // fast as possible in messages of `frames_per_message` frames.
   bool realtime = false;
   int frames_per_message = 8;
+  // How the server finds the input's humanoid roles when it is not on the model's skeleton
+  // (a rig map, units, up axis; the defaults detect them). The output is on the input's rig.
+  RigOptions input_rig;
 };
 
 struct StylizeClipResult {
@@ -146,8 +150,12 @@ class Client {
       const std::string& service = "");
 
   // Registers a BVH file (read here, sent as text) / BVH text; remembers it for re-registration.
-  absl::StatusOr<v1::StyleInfo> RegisterStyleFile(const std::string& path, const std::string& name = "");
-  absl::StatusOr<v1::StyleInfo> RegisterStyleText(const std::string& bvh_text, const std::string& name = "");
+  // The clip may be on any humanoid rig (`rig` says how to find its roles when the naming
+  // conventions do not); the server retargets it onto the model's skeleton.
+  absl::StatusOr<v1::StyleInfo> RegisterStyleFile(const std::string& path, const std::string& name = "",
+                                                  const RigOptions& rig = {});
+  absl::StatusOr<v1::StyleInfo> RegisterStyleText(const std::string& bvh_text, const std::string& name = "",
+                                                  const RigOptions& rig = {});
   absl::StatusOr<std::vector<v1::StyleInfo>> ListStyles();
   // Re-registers and retries (up to kMaxNotFoundRetries times) on NOT_FOUND for a style this
   // client registered.

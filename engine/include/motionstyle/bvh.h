@@ -22,6 +22,11 @@ enum class Channel { kXposition, kYposition, kZposition, kXrotation, kYrotation,
 // "Xposition", "Zrotation", ...: the names BVH files use.
 std::string_view ChannelName(Channel channel);
 
+// Xrotation, Yrotation or Zrotation.
+inline bool IsRotation(Channel channel) {
+  return channel == Channel::kXrotation || channel == Channel::kYrotation || channel == Channel::kZrotation;
+}
+
 struct BvhJoint {
   std::string name;
   int parent = -1;                    // index into Bvh::joints; -1 for the root

@@ -36,6 +36,11 @@ absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const R
 // resamples). A clip of a rig that is not `binding`'s gives garbage: bind each rig once.
 Clip ToModelRig(const RigBinding& binding, const Clip& clip);
 
+// `clip` made canonical for the model in one step: bound (BindRig), on the model's skeleton
+// (ToModelRig) and at the model's frame rate. What a registered style is stored and
+// identified as (StyleIdOf); errors are BindRig's.
+absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const RigOptions& options = {});
+
 // A result on the model's skeleton back on the user's rig: the same hierarchy and offsets as
 // `user_source` (the clip the binding was made from, or one on the same rig), mapped joints
 // from `on_model`, every other joint `user_source`'s own rotation at the source time each

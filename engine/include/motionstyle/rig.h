@@ -43,6 +43,9 @@ inline constexpr int kNumRoles = 21;
 // the names map files and messages use.
 std::string_view RoleName(Role role);
 
+// The names of the built-in naming conventions, in the order they are tried.
+std::vector<std::string> RigConventionNames();
+
 // A rig cannot do without these: the pelvis, the spine, both thighs, shins, feet, upper arms
 // and forearms, and the neck or the head. The chest, clavicles, hands and toes are optional
 // (retargeting gives a missing one its reference pose).

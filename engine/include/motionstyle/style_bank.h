@@ -61,6 +61,13 @@ struct StyleBank {
 // model's rate) is shorter than one patch.
 absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames = 0);
 
+// The content address of a style clip: "sty_" + 16 lowercase hex digits, the FNV-1a 64-bit
+// hash of the model id, the joint and frame counts and every frame's rotations (sign chosen
+// with w >= 0) and translations quantised to 1e-6. `canonical` is CanonicalClip()'s
+// (model_rig.h): on the model's skeleton at its frame rate, so the same motion from any rig
+// or file rate gets one id.
+std::string StyleIdOf(const std::string& model_id, const Clip& canonical);
+
 // The same bank cut into patches of another length (the statistics and latents do not
 // depend on it): a low-latency stream's shorter patches from a cached bank.
 StyleBank WithPatchFrames(const StyleBank& bank, int patch_frames);
