@@ -8,6 +8,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 deploy/install-deps.sh
 build=${BUILD_DIR:-build}
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release
+# Tests on explicitly, so a build folder configured without them (a Docker step's) is not reused
+# as is; ctest fails when it finds no test rather than passing by running nothing.
+cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DMOTIONSTYLE_BUILD_TESTS=ON
 cmake --build "$build" -j"$(nproc)"
-ctest --test-dir "$build" --output-on-failure -j"$(nproc)" "$@"
+ctest --test-dir "$build" --output-on-failure --no-tests=error -j"$(nproc)" "$@"

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -200,6 +201,65 @@ TEST_F(ClientServerTest, BlendAndOtherChannelLayout) {
   ASSERT_GT(result->output.num_frames(), 100);
   EXPECT_EQ(result->output.joints[1].channels, source->joints[1].channels);
   EXPECT_TRUE(result->output.motion.allFinite());
+}
+
+// A synthetic walk as a Mixamo export would name it, Z up, in metres, at 60 frames/s: a rig
+// the model was not trained on, passed through the client unchanged.
+Bvh MixamoZUpMetres(double cadence, int frames) {
+  static const std::map<std::string, std::string> kMixamo = {
+      {"Hips", "Hips"}, {"Spine", "Spine"}, {"Chest", "Spine2"}, {"Neck", "Neck"}, {"Head", "Head"},
+      {"Shoulder_L", "LeftArm"}, {"Elbow_L", "LeftForeArm"}, {"Hand_L", "LeftHand"},
+      {"Shoulder_R", "RightArm"}, {"Elbow_R", "RightForeArm"}, {"Hand_R", "RightHand"},
+      {"UpperLeg_L", "LeftUpLeg"}, {"LowerLeg_L", "LeftLeg"}, {"Foot_L", "LeftFoot"},
+      {"UpperLeg_R", "RightUpLeg"}, {"LowerLeg_R", "RightLeg"}, {"Foot_R", "RightFoot"}};
+  SyntheticWalk walk;
+  walk.frames = frames;
+  walk.cadence = cadence;
+  walk.frame_rate = 60;
+  Clip clip = MakeSyntheticWalk(walk);
+  const Quat r = Quat::FromTwoVectors(Vec3::UnitY(), Vec3::UnitZ());
+  for (std::string& name : clip.skeleton.names) name = "mixamorig:" + kMixamo.at(name);
+  for (auto& o : clip.skeleton.offsets) o = 0.01 * (r * o);
+  for (auto& e : clip.skeleton.end_sites) e = 0.01 * (r * e);
+  for (auto& t : clip.translations) t = 0.01 * (r * t);
+  for (auto& q : clip.rotations) q = r * q * r.conjugate();
+  Bvh layout = testing::SyntheticBvhLayout();
+  for (std::size_t j = 0; j < layout.joints.size(); ++j) layout.joints[j].name = clip.skeleton.names[j];
+  auto bvh = BvhFromClip(clip, layout);
+  EXPECT_TRUE(bvh.ok()) << bvh.status();
+  bvh->frame_time = 1.0 / 60;
+  return *bvh;
+}
+
+TEST_F(ClientServerTest, StylizeClipOnAnotherRigComesBackOnThatRig) {
+  // The style on another rig too (Z up, metres), registered as a file would be.
+  auto fast = a_->RegisterStyleText(FormatBvh(MixamoZUpMetres(2.4, 480)), "fast-mixamo");
+  ASSERT_TRUE(fast.ok()) << fast.status();
+  const Bvh source = MixamoZUpMetres(1.6, 400);
+  auto result = a_->StylizeClip({{fast->style_id(), 1}}, source);
+  ASSERT_TRUE(result.ok()) << result.status();
+  const Bvh& out = result->output;
+  ASSERT_EQ(out.joints.size(), source.joints.size());
+  for (std::size_t j = 0; j < out.joints.size(); ++j) {
+    EXPECT_EQ(out.joints[j].name, source.joints[j].name);
+    EXPECT_EQ(out.joints[j].channels, source.joints[j].channels);
+    EXPECT_EQ(out.joints[j].offset, source.joints[j].offset);
+  }
+  EXPECT_DOUBLE_EQ(out.frame_time, source.frame_time);
+  ASSERT_GT(out.num_frames(), 200);
+  auto clip = ClipFromBvh(out);
+  ASSERT_TRUE(clip.ok()) << clip.status();
+  EXPECT_TRUE(out.motion.allFinite());
+  // Still Z up and in metres: the pelvis stays about 0.95 m above the floor along Z, and
+  // ends where the source's path does (along -Y, the synthetic walk's +Z turned up).
+  for (int f = 0; f < clip->num_frames; f += 20) EXPECT_NEAR(clip->translation(f, 0).z(), 0.95, 0.1) << "frame " << f;
+  auto source_clip = ClipFromBvh(source);
+  ASSERT_TRUE(source_clip.ok());
+  const Vec3 end = clip->translation(clip->num_frames - 1, 0);
+  const Vec3 source_end = source_clip->translation(source_clip->num_frames - 1, 0);
+  EXPECT_LT(source_end.y(), -5);
+  EXPECT_NEAR(end.y(), source_end.y(), 0.3);
+  EXPECT_NEAR(end.x(), source_end.x(), 0.3);
 }
 
 TEST_F(ClientServerTest, ErrorsCarryTheServersCodeAndMessage) {

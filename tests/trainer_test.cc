@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <filesystem>
 
 #include "synthetic_model.h"
@@ -54,6 +56,17 @@ TEST(TrainerTest, LossFallsAndValidationErrorIsReported) {
   EXPECT_LT(after->validation_mse, 0.3 * before->validation_mse);
   EXPECT_LT(after->validation_cm, before->validation_cm);
   EXPECT_GT(after->validation_cm, 0);
+}
+
+TEST(TrainerTest, ProgressShowsNoValueBeforeTheFirstValidation) {
+  const TrainingData data = GeneratedData();
+  TrainOptions o = SmallRun(20);
+  std::ostringstream progress;
+  o.progress = &progress;
+  ASSERT_TRUE(Train(data, o).ok());
+  EXPECT_EQ(progress.str().find("nan"), std::string::npos) << progress.str();
+  EXPECT_NE(progress.str().find("val -"), std::string::npos) << progress.str();  // the first line, before validating
+  EXPECT_NE(progress.str().find(" cm)"), std::string::npos) << progress.str();   // the last, after
 }
 
 TEST(TrainerTest, SameSeedSameModel) {

@@ -21,14 +21,22 @@ constexpr double kMinCadenceGap = 0.05;
 // Clip lengths are cm (the bandai data's unit); jerk is shown in m/s^3 to keep it readable.
 constexpr double kCmPerM = 100;
 
-// The clip at `path` on the model's skeleton and at its frame rate; exits naming the file
-// when the skeleton differs.
-Clip LoadForModel(const Model& model, const std::string& path) {
-  Clip clip = LoadClipOrExit(path);
-  const std::string mismatch = DescribeSkeletonMismatch(model.layout, clip.skeleton);
-  if (!mismatch.empty()) Fail(path + ": skeleton differs from the model's: " + mismatch);
-  if (clip.frame_rate != model.layout.frame_rate) clip = Resample(clip, model.layout.frame_rate);
-  return clip;
+// A clip as read, and on the model's skeleton at its frame rate (cm, +Y up), where cadence,
+// feet and jerk are measured through the rig's roles whatever the file's rig.
+struct Loaded {
+  Clip clip, canonical;
+  double cm_per_unit = 1;
+};
+
+Loaded LoadForModel(const Model& model, const std::string& path, const RigOptions& rig) {
+  Loaded loaded;
+  loaded.clip = LoadClipOrExit(path);
+  const RigBinding binding = BindRigOrExit(model, loaded.clip, path, rig);
+  if (binding.retargeted) loaded.cm_per_unit = binding.user.rig.cm_per_unit;
+  loaded.canonical = ToModelRig(binding, loaded.clip);
+  if (loaded.canonical.frame_rate != model.layout.frame_rate)
+    loaded.canonical = Resample(loaded.canonical, model.layout.frame_rate);
+  return loaded;
 }
 
 struct Row {
@@ -95,11 +103,12 @@ void PrintJson(const std::vector<Row>& rows) {
 
 void AddEvaluateCommand(CLI::App& app) {
   auto* cmd = app.add_subcommand("evaluate", "Quality of a converted clip (cadence, skating, jerk, bones) "
-                                             "beside its source and style");
+                                             "beside its source and style, on any humanoid rig");
   struct Args {
     std::string out, source, style, model;
     double contact_threshold = 2;
     bool json = false;
+    RigArgs rig;
   };
   auto args = std::make_shared<Args>();
   cmd->add_option("OUT", args->out, "Converted BVH")->required()->check(CLI::ExistingFile);
@@ -110,17 +119,23 @@ void AddEvaluateCommand(CLI::App& app) {
                   "Height above its floor (cm) under which a foot counts as planted")
       ->capture_default_str();
   cmd->add_flag("--json", args->json, "Print one JSON object instead of the table");
+  AddRigOptions(cmd, &args->rig);
   cmd->callback([args] {
     const Model model = LoadModelOrExit(args->model);
     const std::pair<const char*, std::string> inputs[] = {
         {"output", args->out}, {"source", args->source}, {"style", args->style}};
-    std::vector<Clip> clips;
-    for (const auto& [name, path] : inputs) clips.push_back(LoadForModel(model, path));
-    // Bone lengths are judged against the source: the converter must keep its skeleton.
+    const RigOptions rig = RigOptionsOrExit(args->rig);
+    std::vector<Loaded> clips;
+    for (const auto& [name, path] : inputs) clips.push_back(LoadForModel(model, path, rig));
     std::vector<Row> rows;
-    for (std::size_t i = 0; i < clips.size(); ++i)
+    for (std::size_t i = 0; i < clips.size(); ++i) {
       rows.push_back({inputs[i].first, inputs[i].second,
-                      MeasureQuality(model.layout, clips[i], clips[1], args->contact_threshold)});
+                      MeasureQuality(model.layout, clips[i].canonical, clips[1].canonical, args->contact_threshold)});
+      // Bone lengths are judged against the source on the file's own rig: the converter must
+      // keep the user's skeleton.
+      if (clips[i].clip.num_joints() == clips[1].clip.num_joints())
+        rows.back().report.bone_length_error = MaxBoneLengthError(clips[i].clip, clips[1].clip) * clips[i].cm_per_unit;
+    }
     if (args->json) {
       PrintJson(rows);
     } else {

@@ -163,10 +163,12 @@ class ProgressLine {
     const int width = 30;
     const int filled = static_cast<int>(width * static_cast<double>(step) / std::max(1L, total));
     std::string bar = std::string(filled, '#') + std::string(width - filled, '.');
-    const std::string line = absl::StrFormat(
-        "[%s] %3d%% step %ld/%ld loss %.4f val %.4f (%.2f cm) %.0fk frames/s ETA %d:%02d", bar,
-        static_cast<int>(100.0 * step / std::max(1L, total)), step, total, loss, val_mse, val_cm, frames_per_s / 1000,
-        static_cast<int>(eta_s) / 60, static_cast<int>(eta_s) % 60);
+    // Before the first validation there is no value to show (not "nan").
+    const std::string val = std::isnan(val_mse) ? "val -" : absl::StrFormat("val %.4f (%.2f cm)", val_mse, val_cm);
+    const std::string line = absl::StrFormat("[%s] %3d%% step %ld/%ld loss %.4f %s %.0fk frames/s ETA %d:%02d", bar,
+                                             static_cast<int>(100.0 * step / std::max(1L, total)), step, total, loss,
+                                             val, frames_per_s / 1000, static_cast<int>(eta_s) / 60,
+                                             static_cast<int>(eta_s) % 60);
     *out_ << (tty_ ? "\r" : "") << line << (tty_ ? "" : "\n") << std::flush;
   }
   void Finish() {
