@@ -71,6 +71,9 @@ TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
     const Clip on_model = ToModelRig(*binding, clip);
     ASSERT_EQ(on_model.num_joints(), model.layout.skeleton.num_joints());
     const Clip back = FromModelRig(*binding, on_model, clip, {});
+    // Every rotation a unit quaternion, both ways (a bone of no length once made them not).
+    for (const Clip* c : {&on_model, &back})
+      for (const Quat& q : c->rotations) ASSERT_NEAR(q.norm(), 1, 1e-9) << path;
     ASSERT_EQ(back.num_frames, clip.num_frames);
     const Rig& rig = binding->user.rig;
     const double error = MappedJointError(clip, back, rig) / rig.leg_length;

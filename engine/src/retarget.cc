@@ -8,6 +8,9 @@ namespace {
 
 int At(const Rig& rig, Role role) { return rig.joint(role); }
 
+// FloorHeight looks at this many frames at most, evenly spread.
+constexpr int kFloorFrames = 128;
+
 // The role a mapped joint's bone ends at: the first of these the rig maps.
 std::vector<Role> BoneEnds(Role role) {
   switch (role) {
@@ -54,13 +57,36 @@ struct Link {
   int end = -1, from_end = -1;
   int end2 = -1, from_end2 = -1;
   Quat align = Quat::Identity();  // reference-pose alignment, applied on the right
+  // The target's world rotation is the source's times this: (source reference)^-1, the
+  // alignment, the target's reference.
+  Quat from_source = Quat::Identity();
   bool spread = false;            // an unmapped joint inside a trunk chain
+  std::vector<int> between;       // target joints strictly between this one and `end`
 };
 
+// The least rotation taking direction `a` to direction `b` (neither zero): one square root
+// and one division where Eigen's FromTwoVectors takes three of each; Eigen's where the two
+// are nearly opposite (the axis is then a choice).
+Quat LeastRotation(const Vec3& a, const Vec3& b) {
+  const double ab = std::sqrt(a.squaredNorm() * b.squaredNorm());
+  const double w = ab + a.dot(b);
+  if (w < 1e-6 * ab) return Quat::FromTwoVectors(a, b);
+  const Vec3 axis = a.cross(b);
+  Quat q(w, axis.x(), axis.y(), axis.z());
+  q.coeffs() /= std::sqrt(w * w + axis.squaredNorm());
+  return q;
+}
+
+// Joint j's rotation a of the way from frame f0 to f1: normalised linear interpolation, which
+// for neighbouring frames (a few degrees apart) is slerp to within 1e-6 rad at a fraction of
+// its cost.
 Quat Sample(const std::vector<Quat>& v, int joints, int f0, int f1, double a, int j) {
   const Quat& q0 = v[static_cast<std::size_t>(f0) * joints + j];
   if (a == 0) return q0;
-  return q0.slerp(a, QuatCloseTo(v[static_cast<std::size_t>(f1) * joints + j], q0)).normalized();
+  const Quat q1 = QuatCloseTo(v[static_cast<std::size_t>(f1) * joints + j], q0);
+  Quat q;
+  q.coeffs() = (1 - a) * q0.coeffs() + a * q1.coeffs();
+  return q.normalized();
 }
 
 }  // namespace
@@ -105,10 +131,17 @@ double FloorHeight(const Clip& clip, const RigPose& pose) {
   std::vector<int> feet;
   for (Role r : {Role::kLeftFoot, Role::kRightFoot, Role::kLeftToe, Role::kRightToe})
     if (At(pose.rig, r) >= 0) feet.push_back(At(pose.rig, r));
-  const std::vector<Vec3> world = WorldPositions(clip);
+  const int n = clip.num_joints();
+  std::vector<Quat> world(n);
+  std::vector<Vec3> positions(n);
   double floor = 1e300;
-  for (int f = 0; f < clip.num_frames; ++f)
-    for (int j : feet) floor = std::min(floor, (pose.to_common * world[static_cast<std::size_t>(f) * clip.num_joints() + j]).y());
+  // A foot stands still at its lowest for a while every step: every few frames find it.
+  const int step = std::max(1, clip.num_frames / kFloorFrames);
+  for (int f = 0; f < clip.num_frames; f += step) {
+    ForwardKinematics(clip.skeleton, &clip.rotations[static_cast<std::size_t>(f) * n],
+                      &clip.translations[static_cast<std::size_t>(f) * n], world.data(), positions.data());
+    for (int j : feet) floor = std::min(floor, (pose.to_common * positions[j]).y());
+  }
   return clip.num_frames > 0 ? floor : 0;
 }
 
@@ -138,8 +171,14 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
       link.end = At(tr, Role::kLeftThigh), link.from_end = At(fr, Role::kLeftThigh);
       link.end2 = At(tr, Role::kRightThigh), link.from_end2 = At(fr, Role::kRightThigh);
     } else {
+      // A bone of no length in either reference pose (CMU's Neck sits on Spine1) has no
+      // direction: take the next role along.
+      const auto has_length = [](const RigPose& p, int a, int b) {
+        return (p.positions[b] - p.positions[a]).norm() > 1e-6 * p.rig.leg_length;
+      };
       for (Role end : BoneEnds(role))
-        if (At(tr, end) >= 0 && At(fr, end) >= 0) {
+        if (At(tr, end) >= 0 && At(fr, end) >= 0 && has_length(to_pose, j, At(tr, end)) &&
+            has_length(from_pose, link.from, At(fr, end))) {
           link.end = At(tr, end), link.from_end = At(fr, end);
           break;
         }
@@ -153,8 +192,12 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
       const Vec3 b = vec(from_pose, link.from, link.from_end, link.from_end2);
       link.align = Quat::FromTwoVectors(a, b) * g;
     }
-    if (IsTrunk(role) && link.end >= 0)
-      for (int k = ts.parents[link.end]; k != j && k >= 0; k = ts.parents[k])
+    if (link.end >= 0) {
+      for (int k = ts.parents[link.end]; k != j && k >= 0; k = ts.parents[k]) link.between.push_back(k);
+      std::reverse(link.between.begin(), link.between.end());
+    }
+    if (IsTrunk(role) && link.end >= 0 && links[link.end].from >= 0)
+      for (int k : link.between)
         if (links[k].role < 0) links[k].spread = true;
   }
   const int pelvis = At(tr, Role::kPelvis);
@@ -162,42 +205,58 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
   for (int k = ts.parents[pelvis]; k >= 0; k = ts.parents[k]) above_pelvis[k] = true;
   Vec3 ancestors_offset = Vec3::Zero();
   for (int k = ts.parents[pelvis]; k >= 0; k = ts.parents[k]) ancestors_offset += ts.offsets[k];
+  // World rotations are needed where a mapped joint lies at or below: not for fingers.
+  std::vector<bool> needs_world(nt, false);
+  for (int j = 0; j < nt; ++j)
+    if (links[j].role >= 0)
+      for (int k = j; k >= 0 && !needs_world[k]; k = ts.parents[k]) needs_world[k] = true;
+  for (int j = 0; j < nt; ++j)
+    if (links[j].from >= 0)
+      links[j].from_source = from_pose.world[links[j].from].conjugate() * links[j].align * to_pose.world[j];
+  const bool from_is_common = from_pose.to_common.w() == 1;
+  // The source joints read (mapped ones and their ancestors): FK of those alone.
+  std::vector<bool> from_read(nf, false);
+  for (const Link& link : links)
+    for (int start : {link.from, link.from_end, link.from_end2})
+      for (int k = start; k >= 0 && !from_read[k]; k = fs.parents[k]) from_read[k] = true;
+  std::vector<int> from_joints;
+  for (int j = 0; j < nf; ++j)
+    if (from_read[j]) from_joints.push_back(j);
+  // Joints whose motion is kept from `keep` (or the reference pose): what no role maps.
+  std::vector<int> kept;
+  for (int j = 0; j < nt; ++j)
+    if (links[j].role < 0 && !above_pelvis[j] && !links[j].spread) kept.push_back(j);
   const double scale = tr.leg_length / fr.leg_length;
   const Quat to_file = to_pose.to_common.conjugate();
 
   Clip out = RestClip(ts, from.num_frames, from.frame_rate);
-  std::vector<Quat> fw(nf), delta(nf), tw(nt), desired(nt), local(nt);
-  std::vector<Vec3> fp(nf), tp(nt), translation(nt);
+  std::vector<Quat> fw(nf), tw(nt), desired(nt), local(nt);
+  std::vector<Vec3> fp(nf), translation(nt);
   for (int f = 0; f < from.num_frames; ++f) {
-    ForwardKinematics(fs, &from.rotations[static_cast<std::size_t>(f) * nf], &from.translations[static_cast<std::size_t>(f) * nf],
-                      fw.data(), fp.data());
-    for (int j = 0; j < nf; ++j) {
-      fw[j] = from_pose.to_common * fw[j];
-      fp[j] = from_pose.to_common * fp[j];
-      delta[j] = fw[j] * from_pose.world[j].conjugate();
-    }
+    ForwardKinematics(fs, from_joints, &from.rotations[static_cast<std::size_t>(f) * nf],
+                      &from.translations[static_cast<std::size_t>(f) * nf], fw.data(), fp.data());
+    if (!from_is_common)
+      for (int j : from_joints) {
+        fw[j] = from_pose.to_common * fw[j];
+        fp[j] = from_pose.to_common * fp[j];
+      }
     // The target's own motion for the joints no role maps: kept, or the reference pose.
+    local = to_pose.local;
+    translation = ts.offsets;
     if (keep.clip != nullptr && keep.clip->num_frames > 0) {
       const Clip& k = *keep.clip;
       double t = keep.times.empty() ? f : keep.times[f] * k.frame_rate;
       t = std::clamp(t, 0.0, static_cast<double>(k.num_frames - 1));
       const int f0 = static_cast<int>(std::floor(t)), f1 = std::min(f0 + 1, k.num_frames - 1);
       const double a = t - f0;
-      for (int j = 0; j < nt; ++j) {
+      for (int j : kept) {
         local[j] = Sample(k.rotations, nt, f0, f1, a, j);
         translation[j] = (1 - a) * k.translation(f0, j) + a * k.translation(f1, j);
       }
-    } else {
-      local = to_pose.local;
-      translation = ts.offsets;
     }
     for (int j = 0; j < nt; ++j) {
-      if (links[j].role >= 0) {
-        translation[j] = ts.offsets[j];
-        if (links[j].from >= 0) desired[j] = delta[links[j].from] * links[j].align * to_pose.world[j];
-        else local[j] = to_pose.local[j];
-      }
-      if (above_pelvis[j]) local[j] = Quat::Identity(), translation[j] = ts.offsets[j];
+      if (links[j].from >= 0) desired[j] = fw[links[j].from] * links[j].from_source;
+      if (above_pelvis[j]) local[j] = Quat::Identity();
     }
     // The pelvis: the source's position, scaled about the floor, in the target's file frame.
     Vec3 p = fp[At(fr, Role::kPelvis)];
@@ -215,22 +274,22 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
     for (int j = 0; j < nt; ++j) {
       const int parent = ts.parents[j];
       const Quat parent_world = parent >= 0 ? tw[parent] : to_pose.to_common;
-      const Vec3 parent_position = parent >= 0 ? tp[parent] : Vec3(to_pose.to_common * Vec3::Zero());
       const Link& link = links[j];
       if (link.role >= 0 && link.from >= 0) {
         Quat w = desired[j];
         if (link.end >= 0) {
           // Unmapped trunk joints up to the bone's end share the turn from here to there.
-          std::vector<int> between;
-          for (int k = ts.parents[link.end]; k != j; k = ts.parents[k]) between.push_back(k);
-          std::reverse(between.begin(), between.end());
-          if (links[j].role >= 0 && IsTrunk(static_cast<Role>(link.role)) && !between.empty() && links[link.end].from >= 0) {
+          const std::vector<int>& between = link.between;
+          if (IsTrunk(static_cast<Role>(link.role)) && !between.empty() && links[link.end].from >= 0) {
             const Quat dj = w * to_pose.world[j].conjugate();
             const Quat de = QuatCloseTo(desired[link.end] * to_pose.world[link.end].conjugate(), dj);
             Quat previous = w;
             for (std::size_t i = 0; i < between.size(); ++i) {
               const int k = between[i];
-              const Quat dk = dj.slerp(static_cast<double>(i + 1) / (between.size() + 1), de);
+              const double t = static_cast<double>(i + 1) / (between.size() + 1);
+              Quat dk;  // normalised lerp: a share of the turn, without slerp's trigonometry
+              dk.coeffs() = (1 - t) * dj.coeffs() + t * de.coeffs();
+              dk.normalize();
               const Quat wk = dk * to_pose.world[k];
               local[k] = (previous.conjugate() * wk).normalized();
               previous = wk;
@@ -239,15 +298,14 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
           Vec3 v = in_frame_of(j, link.end);
           Vec3 target = fp[link.from_end] - fp[link.from];
           if (link.end2 >= 0) v -= in_frame_of(j, link.end2), target = fp[link.from_end] - fp[link.from_end2];
-          if (v.squaredNorm() > 0 && target.squaredNorm() > 0) w = Quat::FromTwoVectors(w * v, target) * w;
+          if (v.squaredNorm() > 0 && target.squaredNorm() > 0) w = LeastRotation(w * v, target) * w;
         }
-        tw[j] = w.normalized();
-        local[j] = (parent_world.conjugate() * tw[j]).normalized();
-      } else {
-        tw[j] = (parent_world * local[j]).normalized();
+        // Products of unit quaternions: no normalisation needed (drift stays at rounding).
+        tw[j] = w;
+        local[j] = parent_world.conjugate() * w;
+      } else if (needs_world[j]) {
+        tw[j] = parent_world * local[j];
       }
-      tp[j] = j == pelvis ? Vec3(to_pose.to_common * (translation[j] + ancestors_offset))
-                          : Vec3(parent_position + parent_world * translation[j]);
     }
     for (int j = 0; j < nt; ++j) {
       out.rotation(f, j) = local[j];

@@ -173,11 +173,11 @@ void KeepChainsConsistent(const Skeleton& s, Roles& roles) {
 }
 
 // Fills the neck and head by name ("neck*", "head"), then the trunk from the limbs.
-void FillTrunk(const Skeleton& s, Roles& roles) {
+void FillTrunk(const Skeleton& s, const std::vector<NameParts>& names, Roles& roles) {
   if (At(roles, Role::kHead) < 0 || At(roles, Role::kNeck) < 0) {
     int neck = -1, head = -1;
     for (int j = 0; j < s.num_joints(); ++j) {
-      const NameParts p = SplitName(s.names[j]);
+      const NameParts& p = names[j];
       if (p.side != 0) continue;
       if ((p.base == "head" || p.base == "mhead") && (head < 0 || Depth(s, j) < Depth(s, head))) head = j;
       if ((StartsWith(p.base, "neck") || p.base == "mneck") && (neck < 0 || Depth(s, j) < Depth(s, neck))) neck = j;
@@ -237,10 +237,10 @@ std::vector<Role> MissingRequired(const Roles& roles) {
   return missing;
 }
 
-Roles ByConvention(const Skeleton& s, const Convention& c) {
+Roles ByConvention(const Skeleton& s, const std::vector<NameParts>& names, const Convention& c) {
   Roles roles = NoRoles();
   for (int j = 0; j < s.num_joints(); ++j) {
-    const NameParts p = SplitName(s.names[j]);
+    const NameParts& p = names[j];
     if (p.side == 0) continue;
     for (int limb = 0; limb < kNumLimbs; ++limb)
       for (const char* name : c.limbs[limb])
@@ -476,12 +476,14 @@ absl::StatusOr<Rig> FindRig(const Clip& clip, const RigOptions& options) {
   Roles best = NoRoles();
   std::string best_name;
   int best_count = -1;
+  std::vector<NameParts> names;
+  for (const std::string& name : s.names) names.push_back(SplitName(name));
   for (const Convention& c : Conventions()) {
-    Roles roles = ByConvention(s, c);
+    Roles roles = ByConvention(s, names, c);
     for (int i = 0; i < kNumRoles; ++i)
       if (given[i] >= 0) roles[i] = given[i];
     KeepChainsConsistent(s, roles);
-    FillTrunk(s, roles);
+    FillTrunk(s, names, roles);
     const int count = CountRoles(roles) - static_cast<int>(MissingRequired(roles).size()) * kNumRoles;
     if (count > best_count) best = roles, best_name = c.name, best_count = count;
   }

@@ -18,10 +18,12 @@ std::vector<int> Skeleton::Children(int j) const {
   return children;
 }
 
-void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Vec3* translations,
-                       Quat* world_rotations, Vec3* world_positions) {
+namespace {
+template <typename Joints>
+void ForwardKinematicsOf(const Skeleton& skeleton, const Joints& joints, const Quat* rotations, const Vec3* translations,
+                         Quat* world_rotations, Vec3* world_positions) {
   // Parents precede their children, so one pass in index order sees every parent finished.
-  for (int j = 0; j < skeleton.num_joints(); ++j) {
+  for (int j : joints) {
     const int parent = skeleton.parents[j];
     if (parent < 0) {
       world_rotations[j] = rotations[j];
@@ -31,6 +33,31 @@ void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Ve
       world_positions[j] = world_positions[parent] + world_rotations[parent] * translations[j];
     }
   }
+}
+
+// 0, 1, ..., n - 1 without a vector.
+struct AllJoints {
+  int n;
+  struct It {
+    int j;
+    int operator*() const { return j; }
+    It& operator++() { return ++j, *this; }
+    bool operator!=(const It& o) const { return j != o.j; }
+  };
+  It begin() const { return {0}; }
+  It end() const { return {n}; }
+};
+}  // namespace
+
+void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Vec3* translations,
+                       Quat* world_rotations, Vec3* world_positions) {
+  ForwardKinematicsOf(skeleton, AllJoints{skeleton.num_joints()}, rotations, translations, world_rotations,
+                      world_positions);
+}
+
+void ForwardKinematics(const Skeleton& skeleton, const std::vector<int>& joints, const Quat* rotations,
+                       const Vec3* translations, Quat* world_rotations, Vec3* world_positions) {
+  ForwardKinematicsOf(skeleton, joints, rotations, translations, world_rotations, world_positions);
 }
 
 }  // namespace motionstyle

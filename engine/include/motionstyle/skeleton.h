@@ -27,4 +27,9 @@ struct Skeleton {
 void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Vec3* translations,
                        Quat* world_rotations, Vec3* world_positions);
 
+// The same for the joints in `joints` only (ascending, each one's parent listed too): the
+// others' outputs are left as they were. For callers that read a few joints of a large rig.
+void ForwardKinematics(const Skeleton& skeleton, const std::vector<int>& joints, const Quat* rotations,
+                       const Vec3* translations, Quat* world_rotations, Vec3* world_positions);
+
 }  // namespace motionstyle
