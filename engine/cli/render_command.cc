@@ -10,6 +10,7 @@
 #include "cli_support.h"
 #include "commands.h"
 #include "motionstyle/pose_strip.h"
+#include "motionstyle/retarget.h"
 
 namespace motionstyle::cli {
 namespace {
@@ -36,7 +37,7 @@ void WriteTextFile(const std::string& path, const std::string& text) {
 }  // namespace
 
 void AddRenderCommand(CLI::App& app) {
-  auto* cmd = app.add_subcommand("render", "Draw BVH clips as rows of stick figures over time (SVG)");
+  auto* cmd = app.add_subcommand("render", "Draw BVH clips as rows of stick figures over time (SVG), any rig +Y up in cm");
   struct Args {
     std::vector<std::string> clips;
     std::string out, labels;
@@ -53,7 +54,12 @@ void AddRenderCommand(CLI::App& app) {
   cmd->callback([args] {
     const std::vector<std::string> labels = RowLabels(args->clips, args->labels);
     std::vector<PoseStripRow> rows;
-    for (std::size_t i = 0; i < args->clips.size(); ++i) rows.push_back({labels[i], LoadClipOrExit(args->clips[i])});
+    for (std::size_t i = 0; i < args->clips.size(); ++i) {
+      // Every rig drawn +Y up in centimetres; a skeleton that is no humanoid as it is.
+      Clip clip = LoadClipOrExit(args->clips[i]);
+      if (auto rig = FindRig(clip); rig.ok()) clip = InCommonFrame(clip, *rig);
+      rows.push_back({labels[i], std::move(clip)});
+    }
     WriteTextFile(args->out, RenderPoseStripSvg(rows, args->options));
     std::printf("%s: %zu rows, a pose every %d frames over %d frames\n", args->out.c_str(), rows.size(),
                 args->options.every, args->options.max_frames);

@@ -145,6 +145,23 @@ double FloorHeight(const Clip& clip, const RigPose& pose) {
   return clip.num_frames > 0 ? floor : 0;
 }
 
+Clip InCommonFrame(const Clip& clip, const Rig& rig) {
+  const Quat up = Quat::FromTwoVectors(rig.up_axis, Vec3::UnitY());
+  const double cm = rig.cm_per_unit;
+  Clip out = clip;
+  for (Vec3& o : out.skeleton.offsets) o *= cm;
+  for (Vec3& e : out.skeleton.end_sites) e *= cm;
+  for (int f = 0; f < out.num_frames; ++f)
+    for (int j = 0; j < out.num_joints(); ++j) {
+      out.translation(f, j) *= cm;
+      if (out.skeleton.parents[j] < 0) {
+        out.rotation(f, j) = up * out.rotation(f, j);
+        out.translation(f, j) = up * out.translation(f, j);
+      }
+    }
+  return out;
+}
+
 Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, const RigPose& to_pose, double to_floor,
               const KeepMotion& keep) {
   const Skeleton& ts = to_pose.skeleton;

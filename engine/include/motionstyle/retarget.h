@@ -43,6 +43,10 @@ RigPose MakeRigPose(const Skeleton& skeleton, const Rig& rig, std::vector<Quat> 
 // Height of `clip`'s floor in the common frame: the lowest any mapped foot or toe joint goes.
 double FloorHeight(const Clip& clip, const RigPose& pose);
 
+// `clip` turned +Y up and scaled to centimetres by its rig (rig.h's up axis and units), on
+// its own skeleton: for drawing or measuring rigs of every tool alike.
+Clip InCommonFrame(const Clip& clip, const Rig& rig);
+
 // What retargeting keeps of the target's own motion: the rotations (and translations, pelvis
 // excepted) of every joint no role maps, from `clip` (on the target's skeleton) at the
 // times `times` (seconds of `clip`, one per frame retargeted; empty: frame for frame).
