@@ -11,6 +11,7 @@
 #include "motionstyle/gait.h"
 #include "motionstyle/metrics.h"
 #include "motionstyle/model_rig.h"
+#include "motionstyle/motion_codec.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "test_data.h"
@@ -90,6 +91,37 @@ TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
       for (int f = 0; f < clip.num_frames; ++f)
         ASSERT_LT(back.rotation(f, j).angularDistance(clip.rotation(f, j)), 1e-9) << path << " " << clip.skeleton.names[j];
     }
+  }
+}
+
+// A real walk moved onto each rig and back is what the model reconstructs as well as the
+// walk itself: the mapping keeps what the model reads. (The rigs' own motion, other actors
+// and capture systems, is printed beside it: how well the bundled model knows it.)
+TEST(RigRealDataTest, AWalkThroughEveryRigReconstructsAsWell) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = DefaultModel();
+  std::string walk_path;
+  for (const std::string& f : testing::RealBvhFiles("dataset-2"))
+    if (Name(f).rfind("dataset-2_walk_normal_", 0) == 0) { walk_path = f; break; }
+  const Clip walk = ReadClip(walk_path);
+  const RigPose model_pose = *ModelRigPose(model);
+  const double direct = MeanJointPositionError(model.layout, walk, *ReconstructClip(model, walk));
+  std::printf("reconstruction error (cm): the walk on the bundled rig %.3f\n", direct);
+  std::printf("  %-34s %14s %14s\n", "rig", "walk via rig", "rig's own");
+  for (const std::string& path : testing::RigBvhFiles()) {
+    const Clip rig_clip = ReadClip(path);
+    auto binding = BindRig(model, rig_clip);
+    ASSERT_TRUE(binding.ok()) << binding.status();
+    const Clip on_rig = Retarget(walk, model_pose, 0, binding->user, binding->user_floor);
+    const Clip back = ToModelRig(*binding, on_rig);
+    const double via = MeanJointPositionError(model.layout, back, *ReconstructClip(model, back));
+    const Clip own = Resample(ToModelRig(*binding, rig_clip), model.layout.frame_rate);
+    const double own_error =
+        own.num_frames >= 16 ? MeanJointPositionError(model.layout, own, *ReconstructClip(model, own)) : NAN;
+    // A rig without toes cannot carry the toes' motion: the model's rest in their reference pose.
+    const bool toes = binding->user.rig.joint(Role::kLeftToe) >= 0 && binding->user.rig.joint(Role::kRightToe) >= 0;
+    std::printf("  %-34s %14.3f %14.2f%s\n", Name(path).c_str(), via, own_error, toes ? "" : "  (no toes)");
+    EXPECT_LT(via, (toes ? 1.2 : 2.0) * direct) << path;
   }
 }
 

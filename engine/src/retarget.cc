@@ -200,14 +200,24 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
           break;
         }
     }
-    link.align = g;
+    // Alignments chain down the limbs: a joint starts from the alignment of the nearest
+    // mapped joint above it (the body's for the pelvis), and one with a bone adds the least
+    // turn that lays that bone on the source's. A hand, the head or a toe (no bone) thus
+    // stays on its limb as in the reference pose, and twist carries down a chain.
+    Quat base = g;
+    for (int k = ts.parents[j]; k >= 0; k = ts.parents[k])
+      if (links[k].from >= 0) {
+        base = links[k].align;
+        break;
+      }
+    link.align = base;
     if (link.end >= 0) {
       const auto vec = [](const RigPose& p, int a, int b, int b2) {
         return b2 >= 0 ? Vec3(p.positions[b] - p.positions[b2]) : Vec3(p.positions[b] - p.positions[a]);
       };
-      const Vec3 a = g * vec(to_pose, j, link.end, link.end2);
+      const Vec3 a = base * vec(to_pose, j, link.end, link.end2);
       const Vec3 b = vec(from_pose, link.from, link.from_end, link.from_end2);
-      link.align = Quat::FromTwoVectors(a, b) * g;
+      link.align = Quat::FromTwoVectors(a, b) * base;
     }
     if (link.end >= 0) {
       for (int k = ts.parents[link.end]; k != j && k >= 0; k = ts.parents[k]) link.between.push_back(k);
