@@ -19,19 +19,6 @@
 namespace motionstyle {
 namespace {
 
-const Model& DefaultModel() {
-  static const Model model = *LoadModel(DefaultModelPath());
-  return model;
-}
-
-Clip ReadClip(const std::string& path) {
-  auto bvh = ReadBvhFile(path);
-  EXPECT_TRUE(bvh.ok()) << bvh.status();
-  auto clip = ClipFromBvh(*bvh);
-  EXPECT_TRUE(clip.ok()) << clip.status();
-  return *std::move(clip);
-}
-
 std::string Name(const std::string& path) { return std::filesystem::path(path).stem().string(); }
 
 std::string RigFile(const std::string& name) { return testing::DataDir() + "/rigs/" + name + ".bvh"; }
@@ -52,7 +39,7 @@ TEST(RigRealDataTest, EveryHumanoidRigMaps) {
   const std::vector<std::string> files = testing::RigBvhFiles();
   ASSERT_GE(files.size(), 12u) << "expected the twelve rigs in " << testing::DataDir() << "/rigs";
   for (const std::string& path : files) {
-    const Clip clip = ReadClip(path);
+    const Clip clip = testing::ReadTestClip(path);
     auto rig = FindRig(clip);
     ASSERT_TRUE(rig.ok()) << path << ": " << rig.status();
     std::printf("%s (%d joints)\n%s\n", Name(path).c_str(), clip.num_joints(), DescribeRig(clip.skeleton, *rig).c_str());
@@ -62,10 +49,10 @@ TEST(RigRealDataTest, EveryHumanoidRigMaps) {
 
 TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const Model& model = DefaultModel();
+  const Model& model = testing::BundledModel();
   std::printf("round trip rig -> model -> rig: mean mapped-joint error / leg length\n");
   for (const std::string& path : testing::RigBvhFiles()) {
-    const Clip clip = ReadClip(path);
+    const Clip clip = testing::ReadTestClip(path);
     auto binding = BindRig(model, clip);
     ASSERT_TRUE(binding.ok()) << path << ": " << binding.status();
     ASSERT_TRUE(binding->retargeted);
@@ -99,17 +86,17 @@ TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
 // and capture systems, is printed beside it: how well the bundled model knows it.)
 TEST(RigRealDataTest, AWalkThroughEveryRigReconstructsAsWell) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const Model& model = DefaultModel();
+  const Model& model = testing::BundledModel();
   std::string walk_path;
   for (const std::string& f : testing::RealBvhFiles("dataset-2"))
     if (Name(f).rfind("dataset-2_walk_normal_", 0) == 0) { walk_path = f; break; }
-  const Clip walk = ReadClip(walk_path);
+  const Clip walk = testing::ReadTestClip(walk_path);
   const RigPose model_pose = *ModelRigPose(model);
   const double direct = MeanJointPositionError(model.layout, walk, *ReconstructClip(model, walk));
   std::printf("reconstruction error (cm): the walk on the bundled rig %.3f\n", direct);
   std::printf("  %-34s %14s %14s\n", "rig", "walk via rig", "rig's own");
   for (const std::string& path : testing::RigBvhFiles()) {
-    const Clip rig_clip = ReadClip(path);
+    const Clip rig_clip = testing::ReadTestClip(path);
     auto binding = BindRig(model, rig_clip);
     ASSERT_TRUE(binding.ok()) << binding.status();
     const Clip on_rig = Retarget(walk, model_pose, 0, binding->user, binding->user_floor);
@@ -128,8 +115,8 @@ TEST(RigRealDataTest, AWalkThroughEveryRigReconstructsAsWell) {
 TEST(RigRealDataTest, TheBundledRigPassesThroughUntouched) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const std::string path = testing::RealBvhFiles("dataset-2").front();
-  const Clip clip = ReadClip(path);
-  auto binding = BindRig(DefaultModel(), clip);
+  const Clip clip = testing::ReadTestClip(path);
+  auto binding = BindRig(testing::BundledModel(), clip);
   ASSERT_TRUE(binding.ok()) << binding.status();
   EXPECT_FALSE(binding->retargeted);
   const Clip on_model = ToModelRig(*binding, clip);
@@ -141,15 +128,15 @@ TEST(RigRealDataTest, TheBundledRigPassesThroughUntouched) {
 // the CMU rig, and its cadence moves toward the style's.
 TEST(RigRealDataTest, StylisedOutputLandsOnTheUsersRig) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const Model& model = DefaultModel();
+  const Model& model = testing::BundledModel();
   // The style: a real active walk on the bundled rig, moved onto the Mixamo rig first, so
   // that neither clip is on the model's skeleton.
   std::string style_path;
   for (const std::string& f : testing::RealBvhFiles("dataset-2"))
     if (Name(f).rfind("dataset-2_walk_active_", 0) == 0) { style_path = f; break; }
   ASSERT_FALSE(style_path.empty());
-  const Clip bandai_style = ReadClip(style_path);
-  const Clip mixamo = ReadClip(RigFile("bvh-python__test_freebvh"));
+  const Clip bandai_style = testing::ReadTestClip(style_path);
+  const Clip mixamo = testing::ReadTestClip(RigFile("bvh-python__test_freebvh"));
   auto mixamo_binding = BindRig(model, mixamo);
   ASSERT_TRUE(mixamo_binding.ok()) << mixamo_binding.status();
   const Clip style = Retarget(bandai_style, *ModelRigPose(model), 0, mixamo_binding->user, mixamo_binding->user_floor);
@@ -167,7 +154,7 @@ TEST(RigRealDataTest, StylisedOutputLandsOnTheUsersRig) {
               "floor cm");
   for (const char* name : {"pybvh-cmu__cmu_12_01_walk", "video2bvh__cxk", "mass__walk", "pybvh-zup__bvh_example",
                            "bvh-python__test_mocapbank"}) {
-    const Clip source = ReadClip(RigFile(name));
+    const Clip source = testing::ReadTestClip(RigFile(name));
     auto binding = BindRig(model, source);
     ASSERT_TRUE(binding.ok()) << name << ": " << binding.status();
     const Clip on_model = ToModelRig(*binding, source);

@@ -11,14 +11,10 @@
 
 #include "motionstyle/model_rig.h"
 #include "motionstyle/synthetic_motion.h"
+#include "test_data.h"
 
 namespace motionstyle {
 namespace {
-
-const Model& DefaultModel() {
-  static const Model model = *LoadModel(DefaultModelPath());
-  return model;
-}
 
 Clip Walk(int frames = 90) {
   SyntheticWalk walk;
@@ -153,7 +149,7 @@ TEST(RigTest, NonHumanoidsAreRefusedNamingTheMissingRoles) {
   EXPECT_NE(m.find("left_thigh"), std::string::npos) << m;
   EXPECT_NE(m.find("does not stand like a person"), std::string::npos) << m;
   // The same refusal through the edge every program uses.
-  auto binding = BindRig(DefaultModel(), Still(dog));
+  auto binding = BindRig(testing::BundledModel(), Still(dog));
   ASSERT_FALSE(binding.ok());
   EXPECT_NE(std::string(binding.status().message()).find("not a humanoid"), std::string::npos);
 }
@@ -212,7 +208,7 @@ Clip ZUpMetres(const Clip& clip) {
 }
 
 TEST(RigTest, ZUpMetresComeOutInTheirOwnAxisAndUnits) {
-  const Model& model = DefaultModel();
+  const Model& model = testing::BundledModel();
   const Clip yup = Renamed(Walk(120), kMixamo, "Beta:");
   const Clip zup = ZUpMetres(yup);
   auto a = BindRig(model, yup), b = BindRig(model, zup);

@@ -48,14 +48,12 @@ Streamed StreamClip(StreamStylizer& stream, const Clip& source, int chunk) {
   return out;
 }
 
-Clip ReadClip(const std::string& path) { return *ClipFromBvh(*ReadBvhFile(path)); }
-
 TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const Model model = *LoadModel(DefaultModelPath());
   const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
-  const Clip source = ReadClip(dir + "dataset-2_walk_normal_001.bvh");
-  const StyleBank style = *BuildStyleBank(model, ReadClip(dir + "dataset-2_walk_active_001.bvh"));
+  const Clip source = testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh");
+  const StyleBank style = *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
   const StyleBank source_bank = *BuildStyleBank(model, source);
   for (bool content : {false, true}) {
     StylizeOptions offline_options;
@@ -96,8 +94,8 @@ TEST(StreamStylizerRealData, LowLatencyQualityCost) {
       {"walk_active_003", "walk_masculine_002"}, {"walk_feminine_001", "walk_elderly_001"},
       {"walk_youthful_001", "walk_masculine_003"}, {"walk_exhausted_001", "walk_active_004"}};
   for (const auto& [source_name, style_name] : pairs) {
-    const Clip source = ReadClip(dir + "dataset-2_" + source_name + ".bvh");
-    const Clip style_clip = ReadClip(dir + "dataset-2_" + style_name + ".bvh");
+    const Clip source = testing::ReadTestClip(dir + "dataset-2_" + source_name + ".bvh");
+    const Clip style_clip = testing::ReadTestClip(dir + "dataset-2_" + style_name + ".bvh");
     const double cs = Cadence(model.layout, source), ct = Cadence(model.layout, style_clip);
     source_gap += std::abs(cs - ct);
     real.skating += FootSkating(model.layout, source);

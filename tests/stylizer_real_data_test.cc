@@ -20,19 +20,6 @@
 namespace motionstyle {
 namespace {
 
-const Model& DefaultModel() {
-  static const Model model = *LoadModel(DefaultModelPath());
-  return model;
-}
-
-Clip ReadClip(const std::string& path) {
-  auto bvh = ReadBvhFile(path);
-  EXPECT_TRUE(bvh.ok()) << bvh.status();
-  auto clip = ClipFromBvh(*bvh);
-  EXPECT_TRUE(clip.ok()) << clip.status();
-  return *std::move(clip);
-}
-
 // dataset-2 files of one content and style, e.g. ("walk", "active"), sorted.
 std::vector<std::string> Files(const std::string& content, const std::string& style) {
   std::vector<std::string> out;
@@ -45,25 +32,25 @@ std::vector<std::string> Files(const std::string& content, const std::string& st
 const std::vector<std::string> kStyles = {"active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful"};
 
 StyleBank Bank(const Clip& clip) {
-  auto bank = BuildStyleBank(DefaultModel(), clip);
+  auto bank = BuildStyleBank(testing::BundledModel(), clip);
   EXPECT_TRUE(bank.ok()) << bank.status();
   return *std::move(bank);
 }
 
 Clip Stylized(const Clip& source, const StyleBank& bank, const StylizeOptions& options) {
-  auto out = Stylize(DefaultModel(), source, {{&bank, Curve::Constant(1)}}, options);
+  auto out = Stylize(testing::BundledModel(), source, {{&bank, Curve::Constant(1)}}, options);
   EXPECT_TRUE(out.ok()) << out.status();
   return out->clip;
 }
 
 TEST(StylizerRealData, ElasticMovesCadenceTowardTheStyleAndRigidDoesNot) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const FeatureLayout& layout = DefaultModel().layout;
+  const FeatureLayout& layout = testing::BundledModel().layout;
   std::printf("style cadences (steps/s, mean of the first 6 straight walks):\n");
   for (const std::string& s : kStyles) {
     const auto files = Files("walk", s);
     double sum = 0;
-    for (int i = 0; i < 6; ++i) sum += Cadence(layout, ReadClip(files[i]));
+    for (int i = 0; i < 6; ++i) sum += Cadence(layout, testing::ReadTestClip(files[i]));
     std::printf("  %-10s %.2f\n", s.c_str(), sum / 6);
   }
   // Sources of every style against the three styles whose cadence differs most from normal's.
@@ -75,8 +62,8 @@ TEST(StylizerRealData, ElasticMovesCadenceTowardTheStyleAndRigidDoesNot) {
   for (const std::string& source_style : kStyles) {
     for (const std::string style_style : {"active", "elderly", "masculine"}) {
       for (int k = 0; k < 2 && source_style != style_style; ++k) {
-        const Clip source = ReadClip(Files("walk", source_style)[k]);
-        const Clip style = ReadClip(Files("walk", style_style)[k + 2]);
+        const Clip source = testing::ReadTestClip(Files("walk", source_style)[k]);
+        const Clip style = testing::ReadTestClip(Files("walk", style_style)[k + 2]);
         const double cs = Cadence(layout, source), ct = Cadence(layout, style);
         if (std::abs(cs - ct) < 0.15) continue;
         const StyleBank bank = Bank(style);
@@ -107,16 +94,16 @@ TEST(StylizerRealData, TurnsSurviveAStraightStyle) {
   for (const std::string& s : kStyles) {
     for (const char* content : {"walk-turn-left", "walk-turn-right"}) {
       const auto files = Files(content, s);
-      for (std::size_t i = 0; i < files.size() && i < 12; ++i) (i % 2 == 0 ? fit_turns : test_turns).push_back(ReadClip(files[i]));
+      for (std::size_t i = 0; i < files.size() && i < 12; ++i) (i % 2 == 0 ? fit_turns : test_turns).push_back(testing::ReadTestClip(files[i]));
     }
     const auto walks = Files("walk", s);
-    for (std::size_t i = 0; i < walks.size() && i < 12; i += 2) fit_straight.push_back(ReadClip(walks[i]));
-    straight_styles.push_back(ReadClip(walks[1]));
+    for (std::size_t i = 0; i < walks.size() && i < 12; i += 2) fit_straight.push_back(testing::ReadTestClip(walks[i]));
+    straight_styles.push_back(testing::ReadTestClip(walks[1]));
   }
   std::vector<const Clip*> turns, straight;
   for (const Clip& c : fit_turns) turns.push_back(&c);
   for (const Clip& c : fit_straight) straight.push_back(&c);
-  const auto classifier = testing::TurnClassifier::Fit(DefaultModel(), turns, straight);
+  const auto classifier = testing::TurnClassifier::Fit(testing::BundledModel(), turns, straight);
 
   std::vector<StyleBank> banks;
   for (const Clip& c : straight_styles) banks.push_back(Bank(c));
@@ -126,7 +113,7 @@ TEST(StylizerRealData, TurnsSurviveAStraightStyle) {
   double style_gain_with = 0, style_gain_without = 0;
   for (std::size_t i = 0; i < test_turns.size(); ++i) {
     const Clip& source = test_turns[i];
-    const double turn = testing::TurnClassifier::RootTurn(DefaultModel(), source);
+    const double turn = testing::TurnClassifier::RootTurn(testing::BundledModel(), source);
     if (std::abs(turn) < 0.8) continue;
     const int truth = turn > 0 ? 1 : -1;
     const StyleBank& bank = banks[(i / 2 + 1) % banks.size()];  // another style's straight walk
@@ -138,7 +125,7 @@ TEST(StylizerRealData, TurnsSurviveAStraightStyle) {
     // Style carried over: the output's latent statistics against the style's, relative to the
     // source's distance from the style (below 1: closer to the style than the source was).
     auto distance = [&](const Clip& c) {
-      const RowMatrixXf z = EncodeFeatures(DefaultModel(), *ModelFeatures(DefaultModel(), c));
+      const RowMatrixXf z = EncodeFeatures(testing::BundledModel(), *ModelFeatures(testing::BundledModel(), c));
       const LatentStatistics s = FitLatentStatistics({&z});
       return (s.mean - bank.statistics.mean).norm() + (s.colour - bank.statistics.colour).norm();
     };
@@ -161,11 +148,11 @@ TEST(StylizerRealData, TurnsSurviveAStraightStyle) {
 // purpose (the plain reconstruction skates), so it is judged off and reported on.
 TEST(StylizerRealData, StylisingWithItselfStaysNearTheReconstruction) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const Model& model = DefaultModel();
+  const Model& model = testing::BundledModel();
   StylizeOptions converter;
   converter.clean_up_feet = false;
   for (const std::string s : {"normal", "active", "elderly", "masculine"}) {
-    const Clip clip = ReadClip(Files("walk", s)[3]);
+    const Clip clip = testing::ReadTestClip(Files("walk", s)[3]);
     const StyleBank bank = Bank(clip);
     const double reconstruction = MeanJointPositionError(model.layout, clip, *ReconstructClip(model, clip));
     const double stylised = MeanJointPositionError(model.layout, clip, Stylized(clip, bank, converter));
@@ -180,7 +167,7 @@ TEST(StylizerRealData, StylisingWithItselfStaysNearTheReconstruction) {
 // with and without the smoothing of decoded rotations.
 TEST(StylizerRealData, SkatingAndJerkStayNearRealData) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
-  const FeatureLayout& layout = DefaultModel().layout;
+  const FeatureLayout& layout = testing::BundledModel().layout;
   struct Variant {
     const char* name;
     StylizeOptions options;
@@ -207,8 +194,8 @@ TEST(StylizerRealData, SkatingAndJerkStayNearRealData) {
   int n = 0;
   for (std::size_t i = 0; i < kStyles.size(); ++i) {
     for (int k = 0; k < 2; ++k) {
-      const Clip source = ReadClip(Files("walk", kStyles[i])[4 + k]);
-      const StyleBank bank = Bank(ReadClip(Files("walk", kStyles[(i + 1 + k) % kStyles.size()])[6]));
+      const Clip source = testing::ReadTestClip(Files("walk", kStyles[i])[4 + k]);
+      const StyleBank bank = Bank(testing::ReadTestClip(Files("walk", kStyles[(i + 1 + k) % kStyles.size()])[6]));
       real_skating += FootSkating(layout, source);
       real_jerk += MeanJointJerk(layout, source);
       for (Variant& v : variants) {
@@ -237,8 +224,8 @@ TEST(StylizerRealData, RandomPairsAreFiniteWithExactBoneLengths) {
   double worst_bone = 0;
   for (int i = 0; i < 100; ++i) {
     const std::string source_file = files[pick(random)], style_file = files[pick(random)];
-    const Clip source = ReadClip(source_file);
-    const StyleBank bank = Bank(ReadClip(style_file));
+    const Clip source = testing::ReadTestClip(source_file);
+    const StyleBank bank = Bank(testing::ReadTestClip(style_file));
     StylizeOptions options;
     options.strength = Curve::Constant(strength(random));
     options.elastic = i % 4 != 0;

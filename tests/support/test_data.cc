@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cstdlib>
 #include <filesystem>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
 
 namespace motionstyle::testing {
 
@@ -33,5 +36,23 @@ std::vector<std::string> BvhFilesIn(const std::string& folder) {
 std::vector<std::string> RealBvhFiles(const std::string& subfolder) { return BvhFilesIn(DataDir() + "/bandai/" + subfolder); }
 
 std::vector<std::string> RigBvhFiles() { return BvhFilesIn(DataDir() + "/rigs"); }
+
+const Model& BundledModel() {
+  static const Model model = [] {
+    auto loaded = LoadModel(DefaultModelPath());
+    if (!loaded.ok()) throw std::runtime_error(std::string(loaded.status().message()));
+    return *std::move(loaded);
+  }();
+  return model;
+}
+
+Clip ReadTestClip(const std::string& path) {
+  auto bvh = ReadBvhFile(path);
+  EXPECT_TRUE(bvh.ok()) << bvh.status();
+  if (!bvh.ok()) return {};
+  auto clip = ClipFromBvh(*bvh);
+  EXPECT_TRUE(clip.ok()) << clip.status();
+  return clip.ok() ? *std::move(clip) : Clip{};
+}
 
 }  // namespace motionstyle::testing

@@ -4,6 +4,9 @@
 #include <string>
 #include <vector>
 
+#include "motionstyle/clip.h"
+#include "motionstyle/model.h"
+
 namespace motionstyle::testing {
 
 // The data folder: $MOTIONSTYLE_DATA, or ../shared/data beside the checkout.
@@ -14,6 +17,12 @@ bool HaveRealData();
 
 // Every *.bvh file below DataDir()/bandai/<subfolder>, sorted by name.
 std::vector<std::string> RealBvhFiles(const std::string& subfolder);
+
+// The bundled default model, loaded once per process; throws when it cannot be read.
+const Model& BundledModel();
+
+// The clip in the BVH file at `path`, or an empty clip and a test failure naming the error.
+Clip ReadTestClip(const std::string& path);
 
 // Every *.bvh file in DataDir()/rigs (other tools' skeletons), sorted by name.
 std::vector<std::string> RigBvhFiles();
