@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
-#include <optional>
 #include <utility>
 #include <vector>
 
@@ -16,6 +15,7 @@
 #include "channel_layout.h"
 #include "logging.h"
 #include "motionstyle/model_rig.h"
+#include "motionstyle/rig_stream.h"
 #include "motionstyle/stream_stylizer.h"
 
 namespace motionstyle::server {
@@ -147,16 +147,8 @@ struct StyleServiceImpl::Stream {
   std::shared_ptr<const StoredStyle> source_prior;
   std::unique_ptr<StreamStylizer> stylizer;
   Bvh layout;
-  // A rig that is not the model's skeleton: bound (up axis, floor) on the first frames,
-  // retargeted onto the model and back; the recent input frames give the output's unmapped
-  // joints (fingers, helpers) at the source time each output frame shows.
-  bool retarget = false;
-  RigOptions rig_options;
-  std::optional<RigBinding> rig;
-  Clip recent_input;
-  long recent_first = 0;  // stream index of recent_input's first frame
-  // Enough input for any output frame still to come: the lookahead plus the elastic drift.
-  int keep_input_frames = 0;
+  // A rig that is not the model's skeleton, retargeted onto the model and back.
+  std::unique_ptr<RigStream> rig;
   std::unique_ptr<FrameDecoder> decoder;
   std::unique_ptr<FrameEncoder> encoder;
   ArrivalLog arrivals;
@@ -373,7 +365,7 @@ class StyleServiceImpl::StylizeReactor final
     stream_.flush_time = Now();
     std::vector<StreamFrame> tail;
     stream_.stylizer->Finish(&tail);
-    if (stream_.retarget) service_.ToInputRig(stream_, &tail);
+    if (stream_.rig) stream_.rig->Out(&tail);
     response_.Clear();
     if (absl::Status encoded = stream_.encoder->Encode(tail, response_.mutable_frames()); !encoded.ok())
       return End(FromAbsl(encoded));
@@ -441,23 +433,26 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
     auto input = LayoutFromProto(config.input_skeleton(), model_.layout);
     if (!input.ok()) return FromAbsl(input.status());
     stream->layout = std::move(input->layout);
-    stream->retarget = !input->model_skeleton;
+    if (!input->model_skeleton) {
+      // Refuse a skeleton that is no humanoid now, not at the first frames.
+      const RigOptions rig = RigOptionsFromProto(config.input_rig());
+      if (absl::Status checked = RigStream::CheckRig(SkeletonFromBvh(stream->layout), model_.layout.frame_rate, rig);
+          !checked.ok())
+        return Invalid(absl::StrCat("input skeleton: ", checked.message()));
+      // An output frame shows a source time at most the lookahead plus the elastic drift
+      // (and a second) behind the newest input frame.
+      const int keep = StreamStylizer::Lookahead(model_, options) +
+                       static_cast<int>(std::ceil((options.max_warp_seconds + 1) * model_.layout.frame_rate));
+      stream->rig = std::make_unique<RigStream>(model_, rig, keep);
+    }
   } else {
     stream->layout = default_layout_;
-  }
-  if (stream->retarget) {
-    // Refuse a skeleton that is no humanoid now, not at the first frames.
-    stream->rig_options = RigOptionsFromProto(config.input_rig());
-    auto rig = FindRig(RestClip(SkeletonFromBvh(stream->layout), 1, model_.layout.frame_rate), stream->rig_options);
-    if (!rig.ok()) return Invalid(absl::StrCat("input skeleton: ", rig.status().message()));
   }
   auto stylizer = StreamStylizer::Create(model_, std::move(banks), std::move(weights), options);
   if (!stylizer.ok()) return FromAbsl(stylizer.status());
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
-  stream->keep_input_frames =
-      stream->lookahead + static_cast<int>(std::ceil((options.max_warp_seconds + 1) * stream->frame_rate));
   auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate);
   if (!decoder.ok()) return FromAbsl(decoder.status());
   stream->decoder = std::make_unique<FrameDecoder>(*std::move(decoder));
@@ -479,12 +474,11 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
     return Status(StatusCode::RESOURCE_EXHAUSTED,
                   absl::StrCat("the stream is past its limit of ", options_.max_stream_frames, " frames"));
   std::vector<StreamFrame> out;
-  if (stream->retarget) {
-    if (Status bound = BindStreamRig(*clip, stream); !bound.ok()) return bound;
-    RememberInput(*clip, stream);
-    if (absl::Status pushed = stream->stylizer->Push(ToModelRig(*stream->rig, *clip), &out); !pushed.ok())
-      return FromAbsl(pushed);
-    ToInputRig(*stream, &out);
+  if (stream->rig) {
+    auto on_model = stream->rig->In(*clip);
+    if (!on_model.ok()) return Invalid(absl::StrCat("input skeleton: ", on_model.status().message()));
+    if (absl::Status pushed = stream->stylizer->Push(*on_model, &out); !pushed.ok()) return FromAbsl(pushed);
+    stream->rig->Out(&out);
   } else if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) {
     return FromAbsl(pushed);
   }
@@ -497,52 +491,6 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   for (int i = before; i < response->frames_size(); ++i)
     response->mutable_frames(i)->set_released_by_frame(stream->arrivals.count() - 1);
   return Status::OK;
-}
-
-Status StyleServiceImpl::BindStreamRig(const Clip& first, Stream* stream) const {
-  if (stream->rig) return Status::OK;
-  auto binding = BindRig(model_, first, stream->rig_options);
-  if (!binding.ok()) return Invalid(absl::StrCat("input skeleton: ", binding.status().message()));
-  stream->rig = *std::move(binding);
-  stream->recent_input = RestClip(first.skeleton, 0, first.frame_rate);
-  return Status::OK;
-}
-
-void StyleServiceImpl::RememberInput(const Clip& frames, Stream* stream) const {
-  const int keep = stream->keep_input_frames;
-  Clip& recent = stream->recent_input;
-  const std::size_t joints = static_cast<std::size_t>(recent.num_joints());
-  recent.rotations.insert(recent.rotations.end(), frames.rotations.begin(), frames.rotations.end());
-  recent.translations.insert(recent.translations.end(), frames.translations.begin(), frames.translations.end());
-  recent.num_frames += frames.num_frames;
-  if (recent.num_frames > 2 * keep) {
-    const int drop = recent.num_frames - keep;
-    recent.rotations.erase(recent.rotations.begin(), recent.rotations.begin() + drop * joints);
-    recent.translations.erase(recent.translations.begin(), recent.translations.begin() + drop * joints);
-    recent.num_frames = keep;
-    stream->recent_first += drop;
-  }
-}
-
-void StyleServiceImpl::ToInputRig(const Stream& stream, std::vector<StreamFrame>* frames) const {
-  if (frames->empty()) return;
-  const Skeleton& skeleton = model_.layout.skeleton;
-  const std::size_t joints = static_cast<std::size_t>(skeleton.num_joints());
-  Clip on_model = RestClip(skeleton, static_cast<int>(frames->size()), model_.layout.frame_rate);
-  std::vector<double> times;  // seconds of recent_input
-  for (std::size_t f = 0; f < frames->size(); ++f) {
-    const StreamFrame& frame = (*frames)[f];
-    std::copy(frame.rotations.begin(), frame.rotations.end(), on_model.rotations.begin() + f * joints);
-    std::copy(frame.translations.begin(), frame.translations.end(), on_model.translations.begin() + f * joints);
-    times.push_back(frame.source_time - stream.recent_first / model_.layout.frame_rate);
-  }
-  const Clip out = FromModelRig(*stream.rig, on_model, stream.recent_input, times);
-  const std::size_t out_joints = static_cast<std::size_t>(out.num_joints());
-  for (std::size_t f = 0; f < frames->size(); ++f) {
-    StreamFrame& frame = (*frames)[f];
-    frame.rotations.assign(out.rotations.begin() + f * out_joints, out.rotations.begin() + (f + 1) * out_joints);
-    frame.translations.assign(out.translations.begin() + f * out_joints, out.translations.begin() + (f + 1) * out_joints);
-  }
 }
 
 Status StyleServiceImpl::ApplyControl(const v1::Control& control, Stream* stream) {

@@ -16,7 +16,6 @@
 #include "metrics.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/model.h"
-#include "motionstyle/stream_stylizer.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
 #include "style_store.h"
 
@@ -72,11 +71,6 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
   grpc::Status OpenStream(const v1::StylizeConfig& config, Stream* stream);
   grpc::Status PushFrames(const v1::Frames& frames, Stream* stream, v1::StylizeResponse* response);
   grpc::Status ApplyControl(const v1::Control& control, Stream* stream);
-  // A stream on a rig that is not the model's: binds it on its first frames (up axis and
-  // floor), keeps the recent input, and takes stylised frames back onto the input's rig.
-  grpc::Status BindStreamRig(const Clip& first, Stream* stream) const;
-  void RememberInput(const Clip& frames, Stream* stream) const;
-  void ToInputRig(const Stream& stream, std::vector<StreamFrame>* frames) const;
   // Latency metrics of the output frames about to be sent.
   void ObserveSent(const Stream& stream, const v1::StylizeResponse& response) const;
 

@@ -10,6 +10,7 @@
 #include <fstream>
 
 #include "motionstyle/model_rig.h"
+#include "motionstyle/rig_stream.h"
 #include "motionstyle/synthetic_motion.h"
 #include "test_data.h"
 
@@ -230,6 +231,48 @@ TEST(RigTest, ZUpMetresComeOutInTheirOwnAxisAndUnits) {
   for (std::size_t i = 0; i < pe.size(); ++i) worst = std::max(worst, (pe[i] - pz[i]).norm());
   EXPECT_LT(worst, 1e-8) << "metres on the Z-up rig";
   EXPECT_EQ(back_b.skeleton.offsets, zup.skeleton.offsets);
+}
+
+// A stream on another rig gives what the whole-clip edge gives, message by message.
+TEST(RigStreamTest, MessagesGiveTheWholeClipsRetargeting) {
+  const Model& model = testing::BundledModel();
+  const Clip source = Renamed(Walk(120), kMixamo, "mixamorig:");
+  ASSERT_TRUE(RigStream::CheckRig(source.skeleton, 30, {}).ok());
+  RigStream stream(model, {}, 40);
+  auto binding = BindRig(model, SubClip(source, 0, 8));  // the stream binds on its first message
+  ASSERT_TRUE(binding.ok()) << binding.status();
+  const Clip whole_in = ToModelRig(*binding, source);
+  const Clip whole_out = FromModelRig(*binding, whole_in, source, {});
+  for (int first = 0; first < source.num_frames; first += 8) {
+    auto in = stream.In(SubClip(source, first, std::min(first + 8, source.num_frames)));
+    ASSERT_TRUE(in.ok()) << in.status();
+    std::vector<StreamFrame> frames;
+    for (int f = 0; f < in->num_frames; ++f) {
+      ASSERT_LT(in->rotation(f, 5).angularDistance(whole_in.rotation(first + f, 5)), 1e-12);
+      StreamFrame frame;
+      frame.rotations.assign(in->rotations.begin() + f * in->num_joints(), in->rotations.begin() + (f + 1) * in->num_joints());
+      frame.translations.assign(in->translations.begin() + f * in->num_joints(),
+                                in->translations.begin() + (f + 1) * in->num_joints());
+      frame.source_time = (first + f) / 30.0;
+      frames.push_back(std::move(frame));
+    }
+    stream.Out(&frames);
+    for (std::size_t f = 0; f < frames.size(); ++f)
+      for (int j = 0; j < source.num_joints(); ++j) {
+        ASSERT_LT(frames[f].rotations[j].angularDistance(whole_out.rotation(first + f, j)), 1e-9) << first + f << " " << j;
+        ASSERT_LT((frames[f].translations[j] - whole_out.translation(first + f, j)).norm(), 1e-9);
+      }
+  }
+  // A skeleton that is no humanoid is refused before any frame.
+  Skeleton snake;
+  for (int i = 0; i < 4; ++i) {
+    snake.names.push_back("s" + std::to_string(i));
+    snake.parents.push_back(i - 1);
+    snake.offsets.push_back(Vec3(0, 0, i ? 10 : 0));
+    snake.has_end_site.push_back(false);
+    snake.end_sites.push_back(Vec3::Zero());
+  }
+  EXPECT_FALSE(RigStream::CheckRig(snake, 30, {}).ok());
 }
 
 }  // namespace
