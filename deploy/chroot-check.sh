@@ -15,17 +15,20 @@
 #   --readme      also run the README's two commands inside (deploy/test.sh, deploy/demo.sh)
 #   --keep        leave the root in place afterwards (default: removed on PASS)
 #   --git         copy `git archive HEAD` instead of the working tree (build dirs excluded)
+#   --mirror URL  the Debian mirror to debootstrap from (default: the host's apt sources)
 #
 # The stylisation uses two clips from $MOTIONSTYLE_DATA (default ../shared/data), like
-# deploy/demo.sh; without them that step is skipped and said so. Needs root and the Debian
-# mirror (http://deb.debian.org/debian); installs debootstrap on the host when missing.
+# deploy/demo.sh; without them that step is skipped and said so. Needs root and the host's
+# own Debian mirror, read from its apt sources (/etc/apt/sources.list and
+# /etc/apt/sources.list.d: the first bookworm "deb" line or deb822 URIs; --mirror URL
+# overrides); installs debootstrap on the host when missing.
 # Takes roughly: debootstrap 2-4 min, install-deps 3-6 min, build 10-20 min on 2 cores.
 set -euo pipefail
 
 repo=$(cd "$(dirname "$0")/.." && pwd)
 root=/var/tmp/motionstyle-chroot
 reuse=0 until=all readme=0 keep=0 use_git=0
-mirror=http://deb.debian.org/debian
+mirror=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --root) root=$2; shift 2 ;;
@@ -34,10 +37,27 @@ while [ $# -gt 0 ]; do
     --readme) readme=1; shift ;;
     --keep) keep=1; shift ;;
     --git) use_git=1; shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    --mirror) mirror=$2; shift 2 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) echo "chroot-check: unknown argument $1 (see --help)" >&2; exit 2 ;;
   esac
 done
+# The host's own mirror: the first Debian archive its apt sources name (one-line or deb822).
+host_mirror() {
+  local line
+  line=$(grep -hsE '^\s*deb\s+(\[[^]]*\]\s+)?[a-z]+://[^ ]+\s+bookworm(\s|$)' /etc/apt/sources.list /etc/apt/sources.list.d/*.list \
+    | head -n 1 | sed -E 's/^\s*deb\s+(\[[^]]*\]\s+)?//' | awk '{print $1}')
+  if [ -z "$line" ]; then
+    line=$(awk 'BEGIN{RS=""} /Suites:[^\n]*bookworm([ \n]|$)/ && !/debian-security/ {
+             for (i = 1; i <= NF; i++) if ($i == "URIs:") { print $(i + 1); exit } }' /etc/apt/sources.list.d/*.sources 2>/dev/null)
+  fi
+  echo "$line"
+}
+[ -n "$mirror" ] || mirror=$(host_mirror)
+if [ -z "$mirror" ]; then
+  echo "chroot-check: no bookworm mirror in /etc/apt/sources.list*: give one with --mirror URL" >&2
+  exit 2
+fi
 [ "$(id -u)" -eq 0 ] || { echo "chroot-check: run as root (it debootstraps and mounts)" >&2; exit 2; }
 case "$until" in deps|build|all) ;; *) echo "chroot-check: --until deps|build" >&2; exit 2 ;; esac
 
