@@ -4,23 +4,19 @@
 # the manner and timing of another walk; then the offline converter's quality report and a
 # pose strip of the result.
 #
-#   deploy/demo.sh [SOURCE.bvh STYLE.bvh]    default: a normal and an active walk from
-#                                             $MOTIONSTYLE_DATA (default ../shared/data)
+#   deploy/demo.sh [SOURCE.bvh STYLE.bvh]    default: the bundled examples/ normal and active
+#                                             walks; any humanoid rig works
 #   MOTIONSTYLE_DEMO_PORT=50051               the port the demo server listens on
 set -euo pipefail
 cd "$(dirname "$0")/.."
 deploy/install-deps.sh
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build build -j"$(nproc)" --target motionstyle motionstyle-server motionstyle-client
-data=${MOTIONSTYLE_DATA:-$(pwd)/../shared/data}
-pick() { ls "$data"/bandai/dataset-2/dataset-2_walk_"$1"_*.bvh 2>/dev/null | head -1 || true; }
-source_clip=${1:-$(pick normal)}
-style_clip=${2:-$(pick active)}
-if [ -z "$source_clip" ] || [ ! -f "$source_clip" ] || [ -z "$style_clip" ] || [ ! -f "$style_clip" ]; then
-  echo "demo: give two BVH clips on the model's skeleton (deploy/demo.sh SOURCE.bvh STYLE.bvh)," \
-       "or set MOTIONSTYLE_DATA to the shared data folder" >&2
-  exit 1
-fi
+source_clip=${1:-examples/dataset-2_walk_normal_001.bvh}
+style_clip=${2:-examples/dataset-2_walk_active_001.bvh}
+for clip in "$source_clip" "$style_clip"; do
+  [ -f "$clip" ] || { echo "demo: $clip: no such file (deploy/demo.sh SOURCE.bvh STYLE.bvh)" >&2; exit 1; }
+done
 mkdir -p out
 port=${MOTIONSTYLE_DEMO_PORT:-50051}
 client="build/client/motionstyle-client --server 127.0.0.1:$port"
