@@ -465,7 +465,9 @@ absl::StatusOr<Rig> FindRig(const Clip& clip, const RigOptions& options) {
   const Skeleton& s = clip.skeleton;
   if (s.num_joints() == 0) return Invalid("not a humanoid skeleton: it has no joints");
   Roles given = NoRoles();
-  for (const auto& [role, name] : options.map) {
+  for (const auto& entry : options.map) {
+    const std::string& role = entry.first;
+    const std::string& name = entry.second;
     const auto it = std::find_if(kRoleNames.begin(), kRoleNames.end(), [&](const char* r) { return role == r; });
     if (it == kRoleNames.end()) return Invalid(absl::StrCat("rig map: unknown role '", role, "'"));
     const int j = s.Find(name);
