@@ -16,6 +16,7 @@ build_packages=(
   clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the BVH reader's fuzz target
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
   prometheus-cpp-dev libspdlog-dev
+  python3-grpcio python3-protobuf   # the Python client (python/) and its tests
 )
 runtime_packages=(
   libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10 libabsl20220623

@@ -1,0 +1,115 @@
+"""The Python client against a real motionstyle-server on 127.0.0.1 (started here, any free
+port): registration, a whole file stylised, frames streamed as they arrive, NOT_FOUND
+recovery, and the server's errors as grpc.RpcError with its code and message."""
+import os
+import re
+import subprocess
+import tempfile
+import time
+import unittest
+
+import grpc
+
+import motionstyle
+from motionstyle import Client, read_bvh
+
+SERVER = os.environ.get("MOTIONSTYLE_SERVER", "build/server/motionstyle-server")
+EXAMPLES = os.environ.get("MOTIONSTYLE_EXAMPLES", "examples")
+SOURCE = os.path.join(EXAMPLES, "dataset-2_walk_normal_001.bvh")
+STYLE = os.path.join(EXAMPLES, "dataset-2_walk_active_001.bvh")
+
+
+class ServerTest(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.log = tempfile.TemporaryFile(mode="w+")
+        cls.server = subprocess.Popen([SERVER, "--listen", "127.0.0.1:0"], stdout=cls.log, stderr=subprocess.STDOUT)
+        deadline = time.time() + 30
+        cls.target = None
+        while cls.target is None and time.time() < deadline:
+            time.sleep(0.05)
+            cls.log.seek(0)
+            found = re.search(r"listening on (127\.0\.0\.1:\d+)", cls.log.read())
+            if found:
+                cls.target = found.group(1)
+            if cls.server.poll() is not None:
+                break
+        if cls.target is None:
+            cls.log.seek(0)
+            cls.server.kill()
+            raise RuntimeError("motionstyle-server did not start: " + cls.log.read())
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.server.terminate()
+        cls.server.wait(timeout=30)
+        cls.log.close()
+
+    def setUp(self):
+        self.client = Client(self.target, deadline=60)
+        self.out_dir = tempfile.TemporaryDirectory()
+
+    def tearDown(self):
+        self.client.close()
+        self.out_dir.cleanup()
+
+    def test_model_info(self):
+        info = self.client.model_info()
+        self.assertAlmostEqual(info.frame_rate, 30, places=3)
+        self.assertIn("left_thigh", list(info.roles))
+        self.assertGreater(info.lookahead_frames, 0)
+
+    def test_register_style_from_a_path_and_from_text(self):
+        first = self.client.register_style(STYLE)
+        self.assertTrue(first.style_id.startswith("sty_"))
+        self.assertEqual(first.name, "dataset-2_walk_active_001")
+        with open(STYLE) as f:
+            again = self.client.register_style(f.read(), name="active")
+        self.assertEqual(again.style_id, first.style_id)
+
+    def test_stylize_file_writes_the_source_rig(self):
+        out = os.path.join(self.out_dir.name, "out.bvh")
+        result = self.client.stylize_file(SOURCE, STYLE, out, strength=1.0)
+        source, written = read_bvh(SOURCE), read_bvh(out)
+        self.assertEqual([j.name for j in written.joints], [j.name for j in source.joints])
+        self.assertEqual(written.num_channels, source.num_channels)
+        self.assertEqual(len(written.frames), len(result.frames))
+        self.assertGreater(len(written.frames), 200)  # the active walk is faster: fewer frames
+        self.assertLess(len(written.frames), len(source.frames))
+        self.assertEqual(result.lookahead_frames, self.client.model_info().lookahead_frames)
+        self.assertTrue(all(a <= b for a, b in zip(result.source_times, result.source_times[1:])))
+
+    def test_stylize_frames_yields_frames_as_they_arrive(self):
+        style = self.client.register_style(STYLE)
+        bvh = read_bvh(SOURCE)
+        config = {"styles": [{"style_id": style.style_id}], "strength": 0.5,
+                  "input_skeleton": motionstyle.skeleton_proto(bvh)}
+        seen = 0
+        for frame in self.client.stylize_frames(bvh.frames[:120], config):
+            self.assertEqual(len(frame.values), 132)
+            self.assertEqual(frame.index, seen)
+            seen += 1
+        self.assertGreater(seen, 60)
+
+    def test_not_found_registers_again_and_retries(self):
+        style = self.client.register_style(STYLE)
+        self.client._stub.DeleteStyle(motionstyle.pb.DeleteStyleRequest(style_id=style.style_id))
+        out = os.path.join(self.out_dir.name, "out.bvh")
+        result = self.client.stylize_file(SOURCE, style, out)
+        self.assertTrue(result.retried)
+        self.assertGreater(len(result.frames), 200)
+        # A style this client never registered cannot be recovered: NOT_FOUND with the message.
+        with self.assertRaises(grpc.RpcError) as caught:
+            self.client.stylize_file(SOURCE, "sty_00000000000000ff", out)
+        self.assertEqual(caught.exception.code(), grpc.StatusCode.NOT_FOUND)
+        self.assertIn("register it and retry", caught.exception.details())
+
+    def test_errors_carry_the_servers_code_and_message(self):
+        with self.assertRaises(grpc.RpcError) as caught:
+            self.client.register_style("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n}\nMOTION\nFrames: 1\nFrame Time: 0\n")
+        self.assertEqual(caught.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("bvh_text", caught.exception.details())
+
+
+if __name__ == "__main__":
+    unittest.main()
