@@ -327,7 +327,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
   *config.mutable_input_rig() = RigOptionsToProto(options.input_rig);
 
   // Frames travel at the model's rate: resample the input when it has another.
-  const bool resample = std::abs(input.frame_time * fps - 1) > 1e-6;
+  const bool resample = !SameFrameRate(1 / input.frame_time, fps);
   Bvh at_model_rate;
   const Bvh* source = &input;
   if (resample) {

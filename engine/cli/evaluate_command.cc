@@ -34,7 +34,7 @@ Loaded LoadForModel(const Model& model, const std::string& path, const RigOption
   const RigBinding binding = BindRigOrExit(model, loaded.clip, path, rig);
   if (binding.retargeted) loaded.cm_per_unit = binding.user.rig.cm_per_unit;
   loaded.canonical = ToModelRig(binding, loaded.clip);
-  if (loaded.canonical.frame_rate != model.layout.frame_rate)
+  if (!SameFrameRate(loaded.canonical.frame_rate, model.layout.frame_rate))
     loaded.canonical = Resample(loaded.canonical, model.layout.frame_rate);
   return loaded;
 }

@@ -27,7 +27,7 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
                                                    layout.pose_dim()));
   if (const std::string mismatch = DescribeSkeletonMismatch(layout, clip.skeleton); !mismatch.empty())
     return absl::InvalidArgumentError(absl::StrCat("skeleton differs from the model's: ", mismatch));
-  if (std::abs(clip.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate)
+  if (!SameFrameRate(clip.frame_rate, layout.frame_rate))
     return absl::InvalidArgumentError(absl::StrCat("frame rate: expected ", layout.frame_rate, " frames/s, got ",
                                                    clip.frame_rate, " (resample first)"));
   const Clip folded = FoldTrajectoryAncestors(layout, clip);

@@ -43,7 +43,7 @@ absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const R
   if (!binding.ok()) return binding.status();
   Clip canonical = ToModelRig(*binding, clip);
   const double rate = model.layout.frame_rate;
-  if (std::abs(canonical.frame_rate - rate) > 1e-6 * rate) canonical = Resample(canonical, rate);
+  if (!SameFrameRate(canonical.frame_rate, rate)) canonical = Resample(canonical, rate);
   return canonical;
 }
 

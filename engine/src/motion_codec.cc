@@ -5,7 +5,7 @@
 namespace motionstyle {
 
 absl::StatusOr<Features> ModelFeatures(const Model& model, const Clip& clip) {
-  if (std::abs(clip.frame_rate - model.layout.frame_rate) > 1e-6 * model.layout.frame_rate)
+  if (!SameFrameRate(clip.frame_rate, model.layout.frame_rate))
     return ToFeatures(model.layout, Resample(clip, model.layout.frame_rate));
   return ToFeatures(model.layout, clip);
 }
@@ -22,7 +22,7 @@ Features DecodeFeatures(const Model& model, const RowMatrixXf& latent, const Fea
 
 Clip ClipLike(const Model& model, const Features& features, const Clip& like) {
   Clip clip = ToClip(model.layout, features);
-  if (std::abs(like.frame_rate - clip.frame_rate) > 1e-6 * clip.frame_rate) clip = Resample(clip, like.frame_rate);
+  if (!SameFrameRate(like.frame_rate, clip.frame_rate)) clip = Resample(clip, like.frame_rate);
   // Keep the user's proportions: rotations carry the motion, offsets stay theirs.
   const int t = model.layout.trajectory_joint;
   clip.skeleton = like.skeleton;

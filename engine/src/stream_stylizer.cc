@@ -192,7 +192,7 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
   const FeatureLayout& layout = *s.layout;
   if (std::string m = DescribeSkeletonMismatch(layout, frames.skeleton); !m.empty())
     return absl::InvalidArgumentError(absl::StrCat("skeleton differs from the model's: ", m));
-  if (std::abs(frames.frame_rate - s.fps) > 1e-6 * s.fps)
+  if (!SameFrameRate(frames.frame_rate, s.fps))
     return absl::InvalidArgumentError(absl::StrCat("frame rate: expected ", s.fps, " frames/s, got ", frames.frame_rate));
   for (const Quat& q : frames.rotations)
     if (!q.coeffs().allFinite()) return absl::InvalidArgumentError("a rotation is not finite");

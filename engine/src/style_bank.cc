@@ -73,7 +73,7 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
                                                    model.weights.kernel, "-frame kernel: at least ",
                                                    MinimumPatchFrames(model), " frames"));
   std::optional<Clip> resampled;
-  if (std::abs(style.frame_rate - layout.frame_rate) > 1e-6 * layout.frame_rate)
+  if (!SameFrameRate(style.frame_rate, layout.frame_rate))
     resampled = Resample(style, layout.frame_rate);
   const Clip& clip = resampled ? *resampled : style;
   if (clip.num_frames < patch_frames)

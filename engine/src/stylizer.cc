@@ -201,7 +201,7 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
   const FeatureLayout& layout = model.layout;
   const double fps = layout.frame_rate;
   std::optional<Clip> resampled;
-  if (std::abs(source.frame_rate - fps) > 1e-6 * fps) resampled = Resample(source, fps);
+  if (!SameFrameRate(source.frame_rate, fps)) resampled = Resample(source, fps);
   const Clip& clip = resampled ? *resampled : source;
   auto features = ToFeatures(layout, clip);
   if (!features.ok()) return absl::InvalidArgumentError(absl::StrCat("source: ", features.status().message()));

@@ -61,7 +61,7 @@ absl::StatusOr<TrainingData> LoadTrainingData(const std::vector<std::string>& fo
     Clip& clip = *clips[i];
     if (const std::string mismatch = DescribeSkeletonMismatch(data.layout, clip.skeleton); !mismatch.empty())
       return absl::InvalidArgumentError(absl::StrCat(files[i], ": skeleton differs from ", files[0], ": ", mismatch));
-    if (std::abs(clip.frame_rate - data.layout.frame_rate) > 1e-6) clip = Resample(clip, data.layout.frame_rate);
+    if (!SameFrameRate(clip.frame_rate, data.layout.frame_rate)) clip = Resample(clip, data.layout.frame_rate);
     clip.skeleton.offsets = data.layout.skeleton.offsets;  // one skeleton for all (the hips' offset varies by file)
     const std::string name = std::filesystem::path(files[i]).filename().string();
     if (IsValidationFile(name, validation_fraction)) {

@@ -4,6 +4,7 @@
 // rotation and a translation per frame; a joint without position channels keeps its offset.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -69,6 +70,9 @@ absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout);
 
 // World positions of every joint in every frame: num_frames * num_joints, frame-major.
 std::vector<Vec3> WorldPositions(const Clip& clip);
+
+// True when two frame rates are one (within 1e-6 relative: "0.0333333" in a file is 30).
+inline bool SameFrameRate(double a, double b) { return std::abs(a - b) <= 1e-6 * std::abs(b); }
 
 // The clip resampled to `frame_rate` (slerp of rotations, linear translations), covering the
 // same duration: frame i of the result is at time i / frame_rate, for every such time not past
