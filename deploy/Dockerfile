@@ -18,11 +18,12 @@ WORKDIR /src
 # Portable code (no -march=native: the image runs on other CPUs than the one that built it);
 # no tests or benchmarks in the image. The installed default model is the one the engine
 # falls back to (<prefix>/share/motionstyle/default.safetensors).
-RUN rm -rf build \
- && cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr/local \
+# Built in a folder of its own, so that deploy/test.sh's tree (tests on) is never this one.
+RUN rm -rf build-image \
+ && cmake -S . -B build-image -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr/local \
       -DMOTIONSTYLE_NATIVE=OFF -DMOTIONSTYLE_BUILD_TESTS=OFF -DMOTIONSTYLE_BUILD_BENCH=OFF \
- && cmake --build build -j"$(nproc)" --target motionstyle-server motionstyle-client \
- && cmake --install build --strip \
+ && cmake --build build-image -j"$(nproc)" --target motionstyle-server motionstyle-client \
+ && cmake --install build-image --strip \
  && test -x /usr/local/bin/motionstyle-server && test -x /usr/local/bin/motionstyle-client \
  && test -f /usr/local/share/motionstyle/default.safetensors
 

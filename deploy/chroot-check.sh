@@ -132,12 +132,12 @@ in_root /bin/bash -c 'cd /src && deploy/install-deps.sh'
 if [ "$until" = deps ]; then result=PASS; exit 0; fi
 
 step "cmake configure + build + install"
-# The Dockerfile's build stage, word for word.
-in_root /bin/bash -c 'cd /src && rm -rf build \
-  && cmake -S . -B build -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr/local \
+# The Dockerfile's build stage, word for word (in build-image/, apart from test.sh's build/).
+in_root /bin/bash -c 'cd /src && rm -rf build-image \
+  && cmake -S . -B build-image -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=/usr/local \
        -DMOTIONSTYLE_NATIVE=OFF -DMOTIONSTYLE_BUILD_TESTS=OFF -DMOTIONSTYLE_BUILD_BENCH=OFF \
-  && cmake --build build -j"$(nproc)" --target motionstyle-server motionstyle-client \
-  && cmake --install build --strip \
+  && cmake --build build-image -j"$(nproc)" --target motionstyle-server motionstyle-client \
+  && cmake --install build-image --strip \
   && test -x /usr/local/bin/motionstyle-server && test -x /usr/local/bin/motionstyle-client \
   && test -f /usr/local/share/motionstyle/default.safetensors'
 if [ "$until" = build ]; then result=PASS; exit 0; fi
@@ -188,7 +188,12 @@ kill "$server_pid"; wait "$server_pid" 2>/dev/null || true; server_pid=""
 if [ "$readme" -eq 1 ]; then
   step "README: deploy/test.sh"
   if [ -d "$data/bandai" ]; then bind "$(realpath "$data")" /shared/data; fi
-  in_root /bin/bash -c 'cd /src && MOTIONSTYLE_DATA=/shared/data deploy/test.sh'
+  in_root /bin/bash -c 'set -o pipefail; cd /src && MOTIONSTYLE_DATA=/shared/data deploy/test.sh 2>&1 | tee /tmp/test.log'
+  # A test command must not pass by running nothing: every test of the suite ran.
+  ran=$(grep -oE 'tests passed, [0-9]+ tests failed out of [0-9]+' "$root/tmp/test.log" | grep -oE '[0-9]+$' || echo 0)
+  suite=$(in_root /bin/bash -c 'cd /src && ctest --test-dir build -N' | grep -oE 'Total Tests: [0-9]+' | grep -oE '[0-9]+$' || echo 0)
+  echo "chroot-check: deploy/test.sh ran $ran of the suite's $suite tests"
+  if [ "$ran" -eq 0 ] || [ "$ran" -lt "$suite" ]; then echo "chroot-check: the test step ran fewer tests than the suite has" >&2; exit 1; fi
   step "README: deploy/demo.sh"
   in_root /bin/bash -c 'cd /src && MOTIONSTYLE_DATA=/shared/data deploy/demo.sh'
 fi
