@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <string_view>
 #include <utility>
 #include <vector>
 
@@ -36,6 +37,20 @@ Status Invalid(const std::string& message) { return Status(StatusCode::INVALID_A
 
 Status UnknownStyle(const std::string& id) {
   return Status(StatusCode::NOT_FOUND, absl::StrCat("style ", id, " is not registered on this server: register it and retry"));
+}
+
+// Equal, in time that depends on the longer length only: no early exit at the first
+// differing byte or on a length mismatch, so the time a wrong token takes says nothing of
+// how much of it was right.
+bool TokensMatch(std::string_view got, std::string_view expected) {
+  unsigned diff = got.size() == expected.size() ? 0 : 1;
+  const std::size_t n = std::max(got.size(), expected.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    const unsigned char a = i < got.size() ? static_cast<unsigned char>(got[i]) : 0;
+    const unsigned char b = i < expected.size() ? static_cast<unsigned char>(expected[i]) : 0;
+    diff |= a ^ b;
+  }
+  return diff == 0;
 }
 
 const char* CodeName(StatusCode code) {
@@ -177,7 +192,7 @@ Status StyleServiceImpl::Authorize(const grpc::ServerContextBase& context) const
   if (it == metadata.end()) return Status(StatusCode::UNAUTHENTICATED, "missing 'authorization: Bearer <token>' metadata");
   const std::string expected = "Bearer " + options_.auth_token;
   const grpc::string_ref& got = it->second;
-  if (got.size() != expected.size() || std::string(got.data(), got.size()) != expected)
+  if (!TokensMatch(std::string_view(got.data(), got.size()), expected))
     return Status(StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
   return Status::OK;
 }

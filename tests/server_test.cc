@@ -771,19 +771,43 @@ TEST(ServerAuthTest, ABearerTokenIsRequiredWhenSetButNotForHealth) {
   auto server = TestServer::Start(config);
   ASSERT_NE(server, nullptr);
   auto stub = server->Stub();
-  for (const char* header : {"", "Bearer wrong", "Bearer s3cret"}) {
-    grpc::ClientContext context;
-    if (*header != '\0') context.AddMetadata("authorization", header);
+  // Every StyleService RPC refuses a missing or wrong token (a prefix of the right one, a
+  // longer one, another scheme) and serves the right one.
+  const std::string style_bvh = FormatBvh(ToBvh(SwingClip(TheModel(), 60, 1.8, 0.4)));
+  for (const char* header : {"", "Bearer wrong", "Bearer s3cre", "Bearer s3cret2", "Basic s3cret", "Bearer s3cret"}) {
+    const bool right = std::string(header) == "Bearer s3cret";
+    const auto check = [&](const char* method, const grpc::Status& status) {
+      if (right) {
+        EXPECT_NE(status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << method << " " << status.error_message();
+      } else {
+        EXPECT_EQ(status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << method << " with '" << header << "'";
+      }
+    };
+    const auto context = [&] {
+      auto c = std::make_unique<grpc::ClientContext>();
+      if (*header != '\0') c->AddMetadata("authorization", header);
+      return c;
+    };
     v1::ModelInfo info;
-    const grpc::Status status = stub->GetModelInfo(&context, {}, &info);
-    EXPECT_EQ(status.error_code(),
-              std::string(header) == "Bearer s3cret" ? grpc::StatusCode::OK : grpc::StatusCode::UNAUTHENTICATED)
-        << header;
+    check("GetModelInfo", stub->GetModelInfo(context().get(), {}, &info));
+    v1::RegisterStyleRequest reg;
+    reg.set_bvh_text(style_bvh);
+    v1::StyleInfo style;
+    check("RegisterStyle", stub->RegisterStyle(context().get(), reg, &style));
+    v1::ListStylesResponse list;
+    check("ListStyles", stub->ListStyles(context().get(), {}, &list));
+    v1::GetStyleRequest get;
+    get.set_style_id("sty_00000000000000ff");
+    check("GetStyle", stub->GetStyle(context().get(), get, &style));
+    v1::DeleteStyleRequest del;
+    del.set_style_id("sty_00000000000000ff");
+    v1::DeleteStyleResponse deleted;
+    check("DeleteStyle", stub->DeleteStyle(context().get(), del, &deleted));
+    auto stream_context = context();
+    auto stream = stub->Stylize(stream_context.get());
+    stream->WritesDone();
+    check("Stylize", stream->Finish());
   }
-  grpc::ClientContext context;
-  auto stream = stub->Stylize(&context);
-  stream->WritesDone();
-  EXPECT_EQ(stream->Finish().error_code(), grpc::StatusCode::UNAUTHENTICATED);
 
   auto health = grpc::health::v1::Health::NewStub(server->channel());
   grpc::ClientContext health_context;
@@ -805,6 +829,7 @@ TEST(ServerTlsTest, ServesOverTlsWithTheGivenCertificate) {
   config.model = DefaultModelShared();
   config.tls_cert_file = cert;
   config.tls_key_file = key;
+  config.service.auth_token = "tls-and-token";  // both at once
   auto started = server::StyleServer::Start(config);
   ASSERT_TRUE(started.ok()) << started.status();
   std::unique_ptr<server::StyleServer> tls_server = *std::move(started);
@@ -819,9 +844,15 @@ TEST(ServerTlsTest, ServesOverTlsWithTheGivenCertificate) {
   for (bool use_tls : {true, false}) {
     grpc::ClientContext context;
     context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(use_tls ? 10 : 2));
+    context.AddMetadata("authorization", "Bearer tls-and-token");
     v1::ModelInfo info;
     const grpc::Status status = (use_tls ? secure : plain)->GetModelInfo(&context, {}, &info);
     EXPECT_EQ(status.ok(), use_tls) << (use_tls ? "TLS" : "plaintext") << ": " << status.error_message();
+  }
+  {  // TLS without the token: UNAUTHENTICATED.
+    grpc::ClientContext context;
+    v1::ModelInfo info;
+    EXPECT_EQ(secure->GetModelInfo(&context, {}, &info).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   }
   tls_server->Shutdown(absl::ZeroDuration());
 }
