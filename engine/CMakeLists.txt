@@ -17,7 +17,8 @@ endif()
 
 if(MOTIONSTYLE_FUZZ)
   # The reader alone, instrumented; the rest of the engine is not what is being fuzzed.
-  add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc)
+  add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc
+                        ${CMAKE_CURRENT_SOURCE_DIR}/src/durable_file.cc)
   target_include_directories(bvh_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)

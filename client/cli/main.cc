@@ -14,6 +14,7 @@
 #include "loadtest.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/channel_frames.h"
+#include "motionstyle/durable_file.h"
 #include "motionstyle/client.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/latency_stats.h"
@@ -323,7 +324,7 @@ int main(int argc, char** argv) {
     nlohmann::json j = ms::cli::ReportToJson(report);
     std::cout << ms::cli::FormatReport(report) << j.dump() << "\n";
     if (!json_file.empty()) {
-      std::ofstream(json_file) << j.dump(2) << "\n";
+      if (absl::Status s = ms::WriteFileDurably(json_file, j.dump(2) + "\n"); !s.ok()) return Fail(s);
     }
     return report.errors.empty() ? 0 : 1;
   }

@@ -1,7 +1,6 @@
 // motionstyle render: clips as rows of stick figures in an SVG, to compare timing by eye.
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
@@ -9,6 +8,7 @@
 #include "absl/strings/str_split.h"
 #include "cli_support.h"
 #include "commands.h"
+#include "motionstyle/durable_file.h"
 #include "motionstyle/pose_strip.h"
 #include "motionstyle/retarget.h"
 
@@ -26,12 +26,6 @@ std::vector<std::string> RowLabels(const std::vector<std::string>& files, const 
   if (names.size() != files.size())
     Fail("--labels has " + std::to_string(names.size()) + " labels for " + std::to_string(files.size()) + " clips");
   return names;
-}
-
-void WriteTextFile(const std::string& path, const std::string& text) {
-  std::ofstream file(path, std::ios::binary);
-  file << text;
-  if (!file.good()) Fail(path + ": cannot write");
 }
 
 }  // namespace
@@ -60,7 +54,8 @@ void AddRenderCommand(CLI::App& app) {
       if (auto rig = FindRig(clip); rig.ok()) clip = InCommonFrame(clip, *rig);
       rows.push_back({labels[i], std::move(clip)});
     }
-    WriteTextFile(args->out, RenderPoseStripSvg(rows, args->options));
+    if (absl::Status s = WriteFileDurably(args->out, RenderPoseStripSvg(rows, args->options)); !s.ok())
+      Fail(std::string(s.message()));
     std::printf("%s: %zu rows, a pose every %d frames over %d frames\n", args->out.c_str(), rows.size(),
                 args->options.every, args->options.max_frames);
   });

@@ -1,13 +1,14 @@
 // motionstyle stylize: a source clip in the manner and timing of one or more style clips.
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "cli_support.h"
 #include "commands.h"
+#include "motionstyle/durable_file.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 
@@ -128,11 +129,10 @@ void AddStylizeCommand(CLI::App& app) {
     if (!bvh.ok()) Fail(std::string(bvh.status().message()));
     if (auto s = WriteBvhFile(*bvh, args->out); !s.ok()) Fail(std::string(s.message()));
     if (!args->time_map.empty()) {
-      std::ofstream csv(args->time_map);
-      csv << "output_frame,output_seconds,source_seconds\n";
+      std::string csv = "output_frame,output_seconds,source_seconds\n";
       for (std::size_t f = 0; f < result->source_time.size(); ++f)
-        csv << f << ',' << f / result->clip.frame_rate << ',' << result->source_time[f] << '\n';
-      if (!csv) Fail("could not write " + args->time_map);
+        absl::StrAppend(&csv, f, ",", f / out.frame_rate, ",", result->source_time[f], "\n");
+      if (absl::Status s = WriteFileDurably(args->time_map, csv); !s.ok()) Fail(std::string(s.message()));
     }
     std::printf("%s: %d frames from %d source frames, mean stretch %.3f (output/source duration), %.1f ms\n",
                 args->out.c_str(), result->clip.num_frames, source.num_frames, result->mean_stretch, ms);

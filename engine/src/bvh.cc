@@ -7,6 +7,8 @@
 // and fix the offending line.
 #include "motionstyle/bvh.h"
 
+#include "motionstyle/durable_file.h"
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
@@ -735,25 +737,6 @@ absl::StatusOr<std::string> ReadWholeFile(const std::string& path, std::size_t m
   return text;
 }
 
-// Writes `text` to a new file `path` and makes it durable; errors name `name`.
-absl::Status WriteNewFile(const std::string& path, std::string_view text, const std::string& name) {
-  FileDescriptor file(::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666));
-  if (file.get() < 0) {
-    return absl::ErrnoToStatus(errno, absl::StrCat(name, ": cannot create ", path));
-  }
-  while (!text.empty()) {
-    const ssize_t n = ::write(file.get(), text.data(), text.size());
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) return absl::ErrnoToStatus(errno, absl::StrCat(name, ": cannot write ", path));
-    text.remove_prefix(static_cast<std::size_t>(n));
-  }
-  // Without the fsync a crash soon after the rename can leave an empty file under `name`.
-  if (::fsync(file.get()) != 0 || file.Close() != 0) {
-    return absl::ErrnoToStatus(errno, absl::StrCat(name, ": cannot write ", path));
-  }
-  return absl::OkStatus();
-}
-
 }  // namespace
 
 absl::StatusOr<Bvh> ParseBvh(std::string_view text, std::string_view source_name,
@@ -777,18 +760,7 @@ std::string FormatBvh(const Bvh& bvh) {
 }
 
 absl::Status WriteBvhFile(const Bvh& bvh, const std::string& path) {
-  // Readers of `path` see the old file or the new one, never half of one.
-  const std::string temporary = absl::StrCat(path, ".tmp-", ::getpid());
-  if (absl::Status status = WriteNewFile(temporary, FormatBvh(bvh), path); !status.ok()) {
-    std::remove(temporary.c_str());
-    return status;
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    const int error = errno;
-    std::remove(temporary.c_str());
-    return absl::ErrnoToStatus(error, absl::StrCat(path, ": cannot rename ", temporary, " to it"));
-  }
-  return absl::OkStatus();
+  return WriteFileDurably(path, FormatBvh(bvh));
 }
 
 }  // namespace motionstyle

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "motionstyle/durable_file.h"
 #include "motionstyle/fnv1a.h"
 
 #include "absl/strings/str_cat.h"
@@ -75,25 +76,10 @@ absl::Status WriteTensorFile(const TensorFile& file, const std::string& path) {
   text.append((8 - text.size() % 8) % 8, ' ');  // the spec pads the header to 8 bytes
   const std::uint64_t length = text.size();
 
-  const std::string temporary = absl::StrCat(path, ".tmp-", ::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(&length), 8);
-    out.write(text.data(), text.size());
-    out.write(data.data(), data.size());
-    out.flush();
-    if (!out) {
-      std::remove(temporary.c_str());
-      return absl::UnavailableError(absl::StrCat(path, ": cannot write (", std::strerror(errno), ")"));
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(temporary, path, ec);
-  if (ec) {
-    std::remove(temporary.c_str());
-    return absl::UnavailableError(absl::StrCat(path, ": cannot rename into place (", ec.message(), ")"));
-  }
-  return absl::OkStatus();
+  std::string bytes(reinterpret_cast<const char*>(&length), 8);
+  bytes += text;
+  bytes += data;
+  return WriteFileDurably(path, bytes);
 }
 
 absl::StatusOr<TensorFile> ReadTensorFile(const std::string& path) {

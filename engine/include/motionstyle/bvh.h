@@ -89,7 +89,7 @@ absl::StatusOr<Bvh> ReadBvhFile(const std::string& path, const BvhLimits& limits
 // relative). `bvh` must be well formed (as ParseBvh returns it).
 std::string FormatBvh(const Bvh& bvh);
 
-// Writes FormatBvh(bvh) to `path` (through "<path>.tmp-<pid>", synced, then renamed over
+// Writes FormatBvh(bvh) to `path` durably (durable_file.h: through "<path>.tmp-<pid>", synced, renamed over
 // `path`, so readers never see half a file); errors name the path.
 absl::Status WriteBvhFile(const Bvh& bvh, const std::string& path);
 

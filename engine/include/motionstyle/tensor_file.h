@@ -29,7 +29,7 @@ struct TensorFile {
   std::map<std::string, std::string> metadata;
 };
 
-// Writes atomically (temporary file, then rename). Adds metadata "checksum": the FNV-1a
+// Writes durably (durable_file.h: a crash leaves the old file or the new one). Adds metadata "checksum": the FNV-1a
 // 64-bit hash of the tensor bytes, which ReadTensorFile checks.
 absl::Status WriteTensorFile(const TensorFile& file, const std::string& path);
 

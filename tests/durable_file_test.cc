@@ -1,0 +1,94 @@
+// Durable writes: a crash at each step (a child process that dies there) leaves the old file
+// or the new one, whole, and never a mix; errors name the path.
+#include "motionstyle/durable_file.h"
+
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+namespace motionstyle {
+namespace {
+
+std::string Read(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream text;
+  text << in.rdbuf();
+  return text.str();
+}
+
+class DurableFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() / ("motionstyle_durable_" + std::to_string(::getpid()));
+    std::filesystem::remove_all(dir_);
+    std::filesystem::create_directories(dir_);
+    path_ = (dir_ / "file.txt").string();
+    ASSERT_TRUE(WriteFileDurably(path_, old_).ok());
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+
+  // Runs the write in a child that dies (_exit, no clean-up) right after `step`.
+  void CrashAfter(DurableWriteStep step) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      (void)WriteFileDurably(path_, new_, [&](DurableWriteStep s) {
+        if (s == step) ::_exit(0);
+      });
+      ::_exit(1);
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
+
+  std::filesystem::path dir_;
+  std::string path_;
+  const std::string old_ = std::string(100000, 'o');
+  const std::string new_ = std::string(200000, 'n');
+};
+
+TEST_F(DurableFileTest, ACrashAtEachStepLeavesTheOldOrTheNewFile) {
+  CrashAfter(DurableWriteStep::kTemporarySynced);
+  EXPECT_EQ(Read(path_), old_) << "before the rename the old file stands";
+  for (DurableWriteStep step : {DurableWriteStep::kRenamed, DurableWriteStep::kFolderSynced}) {
+    ASSERT_TRUE(WriteFileDurably(path_, old_).ok());
+    CrashAfter(step);
+    EXPECT_EQ(Read(path_), new_) << "after the rename the new file stands";
+  }
+}
+
+TEST_F(DurableFileTest, AKillWhileWritingLeavesTheOldFile) {
+  const std::string huge(256 << 20, 'h');
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    (void)WriteFileDurably(path_, huge);
+    ::_exit(0);
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ::kill(child, SIGKILL);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  const std::string now = Read(path_);
+  EXPECT_TRUE(now == old_ || now == huge) << "a file of " << now.size() << " bytes";
+}
+
+TEST_F(DurableFileTest, ErrorsNameThePath) {
+  const std::string nowhere = (dir_ / "missing" / "file.txt").string();
+  const absl::Status status = WriteFileDurably(nowhere, "x");
+  EXPECT_FALSE(status.ok());
+  EXPECT_NE(std::string(status.message()).find(nowhere + ": cannot create"), std::string::npos) << status;
+  EXPECT_FALSE(std::filesystem::exists(nowhere));
+}
+
+}  // namespace
+}  // namespace motionstyle
