@@ -204,9 +204,7 @@ void FillTrunk(const Skeleton& s, const std::vector<NameParts>& names, Roles& ro
     const int l = At(roles, Role::kLeftThigh), r = At(roles, Role::kRightThigh);
     if (l >= 0 && r >= 0) pelvis = CommonAncestor(s, {l, r, chest >= 0 ? chest : top});
   }
-  if (pelvis < 0 || (chest >= 0 && !IsAncestor(s, pelvis, chest)) || pelvis == chest) {
-    if (pelvis >= 0 && chest == pelvis) chest = -1;
-  }
+  if (pelvis >= 0 && chest == pelvis) chest = -1;
   if (spine < 0 && pelvis >= 0) {
     const int upper = chest >= 0 ? chest : top;
     if (upper >= 0 && upper != pelvis && IsAncestor(s, pelvis, upper)) {
@@ -288,8 +286,7 @@ int SubtreeSize(const Skeleton& s, int j) {
 
 // Assigns a limb chain's roles: the two longest consecutive bones are upper limb and lower
 // limb, the joint after them the hand or foot, one after that the toe, one before the clavicle.
-void AssignLimb(const Skeleton& s, const std::vector<int>& chain, const std::vector<Vec3>& rest, bool leg, int side,
-                Roles& roles) {
+void AssignLimb(const std::vector<int>& chain, const std::vector<Vec3>& rest, bool leg, int side, Roles& roles) {
   if (chain.size() < 3) return;
   std::size_t best = 0;
   double best_length = -1;
@@ -297,7 +294,6 @@ void AssignLimb(const Skeleton& s, const std::vector<int>& chain, const std::vec
     const double length = (rest[chain[i + 1]] - rest[chain[i]]).norm() + (rest[chain[i + 2]] - rest[chain[i + 1]]).norm();
     if (length > best_length) best_length = length, best = i;
   }
-  (void)s;
   const int first = leg ? kThigh : kUpperArm;
   At(roles, LimbRole(side, first)) = chain[best];
   At(roles, LimbRole(side, first + 1)) = chain[best + 1];
@@ -316,7 +312,6 @@ Roles Structural(const Skeleton& s, const Clip& clip) {
   const std::vector<Vec3> rest = PosePositions(s, nullptr, 0);
   // The spine carries the most joints (arms and head); the legs are the next two.
   const int spine_branch = branches[0];
-  std::vector<int> spine_chain = {spine_branch};
   int chest = -1;
   for (int j = spine_branch; j >= 0;) {
     const std::vector<int> children = s.Children(j);
@@ -332,14 +327,14 @@ Roles Structural(const Skeleton& s, const Clip& clip) {
   std::sort(up_branches.begin(), up_branches.end(), [&](int a, int b) {
     return (rest[Chain(s, a).back()] - rest[chest]).dot(spine_dir) > (rest[Chain(s, b).back()] - rest[chest]).dot(spine_dir);
   });
+  if (up_branches.size() < 3) return roles;  // a neck and two arms
   std::vector<int> neck_chain = Chain(s, up_branches[0]);
   At(roles, Role::kPelvis) = pelvis;
   At(roles, Role::kChest) = chest;
   At(roles, Role::kNeck) = neck_chain[0];
-  if (neck_chain.size() > 1) At(roles, Role::kHead) = neck_chain.back() == neck_chain[0] ? -1 : neck_chain[1];
+  if (neck_chain.size() > 1) At(roles, Role::kHead) = neck_chain[1];
   const std::vector<int> legs[2] = {Chain(s, branches[1]), Chain(s, branches[2])};
-  std::vector<int> arms[2] = {Chain(s, up_branches[1]), Chain(s, up_branches.size() > 2 ? up_branches[2] : -1)};
-  if (up_branches.size() < 3) return NoRoles();
+  const std::vector<int> arms[2] = {Chain(s, up_branches[1]), Chain(s, up_branches[2])};
   // Sides: left x up = forward, with forward the way the feet (or toes) point in frame 0.
   const std::vector<Vec3> pose = PosePositions(s, &clip, 0);
   const Vec3 up = (pose[chest] - pose[pelvis]).normalized();
@@ -369,12 +364,12 @@ Roles Structural(const Skeleton& s, const Clip& clip) {
   const int named = named_side(legs[0]);
   const bool first_is_left = named != 0 ? named == 1 : lateral.cross(up).dot(toe_dir) >= 0;
   const int leg_side[2] = {first_is_left ? 1 : 2, first_is_left ? 2 : 1};
-  for (int i = 0; i < 2; ++i) AssignLimb(s, legs[i], rest, true, leg_side[i], roles);
+  for (int i = 0; i < 2; ++i) AssignLimb(legs[i], rest, true, leg_side[i], roles);
   const Vec3 left = first_is_left ? lateral : Vec3(-lateral);
   const int arm_named = named_side(arms[0]);
   const bool arm0_left = arm_named != 0 ? arm_named == 1 : (pose[arms[0].back()] - pose[arms[1].back()]).dot(left) >= 0;
-  AssignLimb(s, arms[0], rest, false, arm0_left ? 1 : 2, roles);
-  AssignLimb(s, arms[1], rest, false, arm0_left ? 2 : 1, roles);
+  AssignLimb(arms[0], rest, false, arm0_left ? 1 : 2, roles);
+  AssignLimb(arms[1], rest, false, arm0_left ? 2 : 1, roles);
   const std::vector<int> path = PathBetween(s, pelvis, chest);
   At(roles, Role::kSpine) = path.empty() ? chest : path.front();
   if (path.empty()) At(roles, Role::kChest) = -1;
