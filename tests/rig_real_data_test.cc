@@ -70,11 +70,14 @@ TEST(RigRealDataTest, RoundTripThroughTheModelSkeletonKeepsTheMotion) {
     // Joints no role maps keep the source's own rotations exactly (no time warp here).
     for (int j = 0; j < clip.num_joints(); ++j) {
       if (std::find(rig.joints.begin(), rig.joints.end(), j) != rig.joints.end()) continue;
-      bool between_trunk = false;  // unmapped spine and neck joints share the trunk's turn
-      for (Role r : {Role::kSpine, Role::kChest, Role::kNeck, Role::kHead})
-        for (int k = clip.skeleton.parents[rig.joint(r)]; k >= 0 && rig.joint(r) >= 0; k = clip.skeleton.parents[k])
-          if (k == j) between_trunk = true;
-      if (between_trunk) continue;
+      // Retargeting sets two kinds of unmapped joint itself: those inside the trunk (from the
+      // pelvis up to the neck or head, which share the trunk's turn) and those above the
+      // pelvis (at rest, their motion folded into it). Every other one keeps the source's.
+      const std::vector<int>& parents = clip.skeleton.parents;
+      const int top = rig.joint(Role::kHead) >= 0 ? rig.joint(Role::kHead) : rig.joint(Role::kNeck);
+      bool set_by_retargeting = false;
+      for (int k = top; k >= 0; k = parents[k]) set_by_retargeting |= k == j;
+      if (set_by_retargeting) continue;
       for (int f = 0; f < clip.num_frames; ++f)
         ASSERT_LT(back.rotation(f, j).angularDistance(clip.rotation(f, j)), 1e-9) << path << " " << clip.skeleton.names[j];
     }

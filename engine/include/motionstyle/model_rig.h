@@ -1,7 +1,7 @@
 // The edge between a user's rig and the model's skeleton: one way in, one way out.
 //
-// Every program that hands a clip to the model (the CLI, the server, the trainer's users)
-// brings it onto the model's skeleton with ToModelRig and takes the result back with
+// Every program that hands a clip to the model (the CLI, the server, the client's streams
+// through the server, the benchmarks) brings it onto the model's skeleton with ToModelRig and takes the result back with
 // FromModelRig, so there is one place where rigs, units and up axes are dealt with. A clip
 // already on the model's skeleton (same joint names and parents) passes through untouched,
 // so the bundled rig's results are exactly those of the model alone.
