@@ -362,6 +362,13 @@ absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout) {
   return bvh;
 }
 
+void FramePositions(const Clip& clip, int frame, const std::vector<int>& joints, Quat* world_rotations,
+                    Vec3* world_positions) {
+  const std::size_t row = static_cast<std::size_t>(frame) * clip.num_joints();
+  ForwardKinematics(clip.skeleton, joints, &clip.rotations[row], &clip.translations[row], world_rotations,
+                    world_positions);
+}
+
 std::vector<Vec3> WorldPositions(const Clip& clip) {
   const int joints = clip.num_joints();
   std::vector<Vec3> positions(static_cast<std::size_t>(clip.num_frames) * joints);

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "quat_pack.h"
+
 namespace motionstyle {
 namespace {
 
@@ -64,29 +66,26 @@ struct Link {
   std::vector<int> between;       // target joints strictly between this one and `end`
 };
 
-// The least rotation taking direction `a` to direction `b` (neither zero): one square root
-// and one division where Eigen's FromTwoVectors takes three of each; Eigen's where the two
-// are nearly opposite (the axis is then a choice).
-Quat LeastRotation(const Vec3& a, const Vec3& b) {
-  const double ab = std::sqrt(a.squaredNorm() * b.squaredNorm());
-  const double w = ab + a.dot(b);
-  if (w < 1e-6 * ab) return Quat::FromTwoVectors(a, b);
-  const Vec3 axis = a.cross(b);
-  Quat q(w, axis.x(), axis.y(), axis.z());
-  q.coeffs() /= std::sqrt(w * w + axis.squaredNorm());
-  return q;
+// Normalised linear interpolation from q0 to q1 (on q0's side) by a: for neighbouring frames
+// (a few degrees apart) slerp to within 1e-6 rad at a fraction of its cost; q0 exactly at 0.
+Quat Nlerp(const Quat& q0, const Quat& q1, double a) {
+  if (a == 0) return q0;
+  Quat q;
+  q.coeffs() = (1 - a) * q0.coeffs() + a * QuatCloseTo(q1, q0).coeffs();
+  return q.normalized();
 }
 
-// Joint j's rotation a of the way from frame f0 to f1: normalised linear interpolation, which
-// for neighbouring frames (a few degrees apart) is slerp to within 1e-6 rad at a fraction of
-// its cost.
-Quat Sample(const std::vector<Quat>& v, int joints, int f0, int f1, double a, int j) {
-  const Quat& q0 = v[static_cast<std::size_t>(f0) * joints + j];
-  if (a == 0) return q0;
-  const Quat q1 = QuatCloseTo(v[static_cast<std::size_t>(f1) * joints + j], q0);
-  Quat q;
-  q.coeffs() = (1 - a) * q0.coeffs() + a * q1.coeffs();
-  return q.normalized();
+// Where output frame f reads `keep`'s clip: frames f0 and f1 and the fraction a between.
+struct KeepSample {
+  int f0, f1;
+  double a;
+};
+KeepSample KeepSampleAt(const KeepMotion& keep, int f) {
+  const Clip& k = *keep.clip;
+  double t = keep.times.empty() ? f : keep.times[f] * k.frame_rate;
+  t = std::clamp(t, 0.0, static_cast<double>(k.num_frames - 1));
+  const int f0 = static_cast<int>(std::floor(t));
+  return {f0, std::min(f0 + 1, k.num_frames - 1), t - f0};
 }
 
 }  // namespace
@@ -132,14 +131,15 @@ double FloorHeight(const Clip& clip, const RigPose& pose) {
   for (Role r : {Role::kLeftFoot, Role::kRightFoot, Role::kLeftToe, Role::kRightToe})
     if (At(pose.rig, r) >= 0) feet.push_back(At(pose.rig, r));
   const int n = clip.num_joints();
+  // Forward kinematics of the feet and their ancestors only: not of fingers and faces.
+  const std::vector<int> joints = WithAncestors(clip.skeleton, feet);
   std::vector<Quat> world(n);
   std::vector<Vec3> positions(n);
   double floor = 1e300;
   // A foot stands still at its lowest for a while every step: every few frames find it.
   const int step = std::max(1, clip.num_frames / kFloorFrames);
   for (int f = 0; f < clip.num_frames; f += step) {
-    ForwardKinematics(clip.skeleton, &clip.rotations[static_cast<std::size_t>(f) * n],
-                      &clip.translations[static_cast<std::size_t>(f) * n], world.data(), positions.data());
+    FramePositions(clip, f, joints, world.data(), positions.data());
     for (int j : feet) floor = std::min(floor, (pose.to_common * positions[j]).y());
   }
   return clip.num_frames > 0 ? floor : 0;
@@ -242,101 +242,154 @@ Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, con
       links[j].from_source = from_pose.world[links[j].from].conjugate() * links[j].align * to_pose.world[j];
   const bool from_is_common = from_pose.to_common.w() == 1;
   // The source joints read (mapped ones and their ancestors): FK of those alone.
-  std::vector<bool> from_read(nf, false);
-  for (const Link& link : links)
-    for (int start : {link.from, link.from_end, link.from_end2})
-      for (int k = start; k >= 0 && !from_read[k]; k = fs.parents[k]) from_read[k] = true;
-  std::vector<int> from_joints;
-  for (int j = 0; j < nf; ++j)
-    if (from_read[j]) from_joints.push_back(j);
+  std::vector<int> read;
+  for (const Link& link : links) read.insert(read.end(), {link.from, link.from_end, link.from_end2});
+  const std::vector<int> from_joints = WithAncestors(fs, read);
   // Joints whose motion is kept from `keep` (or the reference pose): what no role maps.
-  std::vector<int> kept;
+  // Those with a mapped joint below (CMU's LHipJoint) are part of the packed arithmetic; the
+  // rest (fingers, faces, twist bones: most of a large rig) nothing else reads, so they are
+  // set frame by frame after it, straight from `keep`'s contiguous rows.
+  std::vector<int> kept, kept_leaves;
+  std::vector<bool> packed(nt, true);
   for (int j = 0; j < nt; ++j)
-    if (links[j].role < 0 && !above_pelvis[j] && !links[j].spread) kept.push_back(j);
+    if (links[j].role < 0 && !above_pelvis[j] && !links[j].spread) {
+      (needs_world[j] ? kept : kept_leaves).push_back(j);
+      packed[j] = needs_world[j];
+    }
   const double scale = tr.leg_length / fr.leg_length;
   const Quat to_file = to_pose.to_common.conjugate();
 
-  Clip out = RestClip(ts, from.num_frames, from.frame_rate);
-  std::vector<Quat> fw(nf), tw(nt), desired(nt), local(nt);
-  std::vector<Vec3> fp(nf), translation(nt);
-  for (int f = 0; f < from.num_frames; ++f) {
-    ForwardKinematics(fs, from_joints, &from.rotations[static_cast<std::size_t>(f) * nf],
-                      &from.translations[static_cast<std::size_t>(f) * nf], fw.data(), fp.data());
+  const bool keeps = keep.clip != nullptr && keep.clip->num_frames > 0;
+  // Every entry is written below (packed joints from the packs, the others after them), so
+  // the output starts unfilled: Eigen's default constructors leave the values as they are.
+  Clip out;
+  out.skeleton = ts;
+  out.frame_rate = from.frame_rate;
+  out.num_frames = from.num_frames;
+  out.rotations.resize(static_cast<std::size_t>(from.num_frames) * nt);
+  out.translations.resize(out.rotations.size());
+  // Eight frames at a time, one per lane (quat_pack.h); the last group repeats the clip's
+  // last frame in its spare lanes and stores only the real ones.
+  using pack::kLanes, pack::Lanes, pack::Mask, pack::QuatPack, pack::Vec3Pack;
+  const QuatPack from_to_common = QuatPack::All(from_pose.to_common);
+  std::vector<QuatPack> fw(nf), tw(nt), desired(nt), local(nt);
+  std::vector<Vec3Pack> fp(nf), translation(nt);
+  int frame[kLanes], k0[kLanes], k1[kLanes];
+  for (int first = 0; first < from.num_frames; first += kLanes) {
+    const int lanes = std::min(kLanes, from.num_frames - first);
+    for (int l = 0; l < kLanes; ++l) frame[l] = first + std::min(l, lanes - 1);
+    // Forward kinematics of the source joints read, in the common frame.
+    for (int j : from_joints) {
+      QuatPack r;
+      Vec3Pack t;
+      for (int l = 0; l < kLanes; ++l) r.Set(l, from.rotation(frame[l], j)), t.Set(l, from.translation(frame[l], j));
+      const int parent = fs.parents[j];
+      if (parent < 0) {
+        fw[j] = r, fp[j] = t;
+      } else {
+        fw[j] = fw[parent] * r;
+        fp[j] = fp[parent] + fw[parent] * t;
+      }
+    }
     if (!from_is_common)
       for (int j : from_joints) {
-        fw[j] = from_pose.to_common * fw[j];
-        fp[j] = from_pose.to_common * fp[j];
+        fw[j] = from_to_common * fw[j];
+        fp[j] = from_to_common * fp[j];
       }
     // The target's own motion for the joints no role maps: kept, or the reference pose.
-    local = to_pose.local;
-    translation = ts.offsets;
-    if (keep.clip != nullptr && keep.clip->num_frames > 0) {
+    for (int j = 0; j < nt; ++j)
+      if (packed[j]) {
+        local[j] = QuatPack::All(to_pose.local[j]);
+        translation[j] = Vec3Pack::All(ts.offsets[j]);
+      }
+    if (keeps && !kept.empty()) {
       const Clip& k = *keep.clip;
-      double t = keep.times.empty() ? f : keep.times[f] * k.frame_rate;
-      t = std::clamp(t, 0.0, static_cast<double>(k.num_frames - 1));
-      const int f0 = static_cast<int>(std::floor(t)), f1 = std::min(f0 + 1, k.num_frames - 1);
-      const double a = t - f0;
+      Lanes a;
+      for (int l = 0; l < kLanes; ++l) {
+        const KeepSample sample = KeepSampleAt(keep, frame[l]);
+        k0[l] = sample.f0, k1[l] = sample.f1, a[l] = sample.a;
+      }
       for (int j : kept) {
-        local[j] = Sample(k.rotations, nt, f0, f1, a, j);
-        translation[j] = (1 - a) * k.translation(f0, j) + a * k.translation(f1, j);
+        QuatPack q0, q1;
+        Vec3Pack t0, t1;
+        for (int l = 0; l < kLanes; ++l) {
+          q0.Set(l, k.rotation(k0[l], j)), q1.Set(l, k.rotation(k1[l], j));
+          t0.Set(l, k.translation(k0[l], j)), t1.Set(l, k.translation(k1[l], j));
+        }
+        local[j] = pack::Nlerp(q0, q1, a);  // as Nlerp above, per lane
+        translation[j] = {(1 - a) * t0.x + a * t1.x, (1 - a) * t0.y + a * t1.y, (1 - a) * t0.z + a * t1.z};
       }
     }
     for (int j = 0; j < nt; ++j) {
-      if (links[j].from >= 0) desired[j] = fw[links[j].from] * links[j].from_source;
-      if (above_pelvis[j]) local[j] = Quat::Identity();
+      if (links[j].from >= 0) desired[j] = fw[links[j].from] * QuatPack::All(links[j].from_source);
+      if (above_pelvis[j]) local[j] = QuatPack::All(Quat::Identity());
     }
     // The pelvis: the source's position, scaled about the floor, in the target's file frame.
-    Vec3 p = fp[At(fr, Role::kPelvis)];
-    p.y() -= from_floor;
-    p = scale * p;
-    p.y() += to_floor;
-    translation[pelvis] = to_file * p - ancestors_offset;
+    Vec3Pack p = fp[At(fr, Role::kPelvis)];
+    p.x *= scale;
+    p.y = scale * (p.y - from_floor) + to_floor;
+    p.z *= scale;
+    translation[pelvis] = QuatPack::All(to_file) * p - Vec3Pack::All(ancestors_offset);
 
     // Position of `end` in `j`'s frame through the joints between them, as set so far.
     const auto in_frame_of = [&](int j, int end) {
-      Vec3 v = translation[end];
+      Vec3Pack v = translation[end];
       for (int k = ts.parents[end]; k != j; k = ts.parents[k]) v = translation[k] + local[k] * v;
       return v;
     };
+    const QuatPack to_common = QuatPack::All(to_pose.to_common);
     for (int j = 0; j < nt; ++j) {
       const int parent = ts.parents[j];
-      const Quat parent_world = parent >= 0 ? tw[parent] : to_pose.to_common;
+      const QuatPack& parent_world = parent >= 0 ? tw[parent] : to_common;
       const Link& link = links[j];
       if (link.role >= 0 && link.from >= 0) {
-        Quat w = desired[j];
+        QuatPack w = desired[j];
         if (link.end >= 0) {
           // Unmapped trunk joints up to the bone's end share the turn from here to there.
           const std::vector<int>& between = link.between;
           if (IsTrunk(static_cast<Role>(link.role)) && !between.empty() && links[link.end].from >= 0) {
-            const Quat dj = w * to_pose.world[j].conjugate();
-            const Quat de = QuatCloseTo(desired[link.end] * to_pose.world[link.end].conjugate(), dj);
-            Quat previous = w;
+            const QuatPack dj = w * QuatPack::All(to_pose.world[j].conjugate());
+            const QuatPack de = pack::CloseTo(desired[link.end] * QuatPack::All(to_pose.world[link.end].conjugate()), dj);
+            QuatPack previous = w;
             for (std::size_t i = 0; i < between.size(); ++i) {
               const int k = between[i];
               const double t = static_cast<double>(i + 1) / (between.size() + 1);
-              Quat dk;  // normalised lerp: a share of the turn, without slerp's trigonometry
-              dk.coeffs() = (1 - t) * dj.coeffs() + t * de.coeffs();
-              dk.normalize();
-              const Quat wk = dk * to_pose.world[k];
-              local[k] = (previous.conjugate() * wk).normalized();
+              const QuatPack dk = pack::Nlerp(dj, de, Lanes::Constant(t));  // a share of the turn
+              const QuatPack wk = dk * QuatPack::All(to_pose.world[k]);
+              local[k] = (previous.Conjugate() * wk).Normalized();
               previous = wk;
             }
           }
-          Vec3 v = in_frame_of(j, link.end);
-          Vec3 target = fp[link.from_end] - fp[link.from];
-          if (link.end2 >= 0) v -= in_frame_of(j, link.end2), target = fp[link.from_end] - fp[link.from_end2];
-          if (v.squaredNorm() > 0 && target.squaredNorm() > 0) w = LeastRotation(w * v, target) * w;
+          Vec3Pack v = in_frame_of(j, link.end);
+          Vec3Pack target = fp[link.from_end] - fp[link.from];
+          if (link.end2 >= 0) v = v - in_frame_of(j, link.end2), target = fp[link.from_end] - fp[link.from_end2];
+          const Mask turns = v.SquaredNorm() > 0 && target.SquaredNorm() > 0;
+          if (turns.any()) w = pack::Select(turns, pack::LeastRotation(w * v, target) * w, w);
         }
         // Products of unit quaternions: no normalisation needed (drift stays at rounding).
         tw[j] = w;
-        local[j] = parent_world.conjugate() * w;
+        local[j] = parent_world.Conjugate() * w;
       } else if (needs_world[j]) {
         tw[j] = parent_world * local[j];
       }
     }
-    for (int j = 0; j < nt; ++j) {
-      out.rotation(f, j) = local[j];
-      out.translation(f, j) = translation[j];
+    for (int l = 0; l < lanes; ++l)
+      for (int j = 0; j < nt; ++j)
+        if (packed[j]) {
+          out.rotation(first + l, j) = local[j].Get(l);
+          out.translation(first + l, j) = translation[j].Get(l);
+        }
+  }
+  for (int f = 0; f < from.num_frames; ++f) {
+    if (!keeps) {
+      for (int j : kept_leaves) out.rotation(f, j) = to_pose.local[j], out.translation(f, j) = ts.offsets[j];
+      continue;
+    }
+    const Clip& k = *keep.clip;
+    const auto [f0, f1, a] = KeepSampleAt(keep, f);
+    for (int j : kept_leaves) {
+      out.rotation(f, j) = Nlerp(k.rotation(f0, j), k.rotation(f1, j), a);
+      out.translation(f, j) = (1 - a) * k.translation(f0, j) + a * k.translation(f1, j);
     }
   }
   return out;

@@ -33,7 +33,7 @@ Role LimbRole(int side, int limb) {
 // A naming convention: the side-less, lower-case, separator-free names of each limb joint.
 struct Convention {
   const char* name;
-  std::array<std::vector<const char*>, kNumLimbs> limbs;
+  std::array<std::vector<std::string_view>, kNumLimbs> limbs;
 };
 
 const std::vector<Convention>& Conventions() {
@@ -172,19 +172,26 @@ void KeepChainsConsistent(const Skeleton& s, Roles& roles) {
   }
 }
 
-// Fills the neck and head by name ("neck*", "head"), then the trunk from the limbs.
-void FillTrunk(const Skeleton& s, const std::vector<NameParts>& names, Roles& roles) {
-  if (At(roles, Role::kHead) < 0 || At(roles, Role::kNeck) < 0) {
-    int neck = -1, head = -1;
-    for (int j = 0; j < s.num_joints(); ++j) {
-      const NameParts& p = names[j];
-      if (p.side != 0) continue;
-      if ((p.base == "head" || p.base == "mhead") && (head < 0 || Depth(s, j) < Depth(s, head))) head = j;
-      if ((StartsWith(p.base, "neck") || p.base == "mneck") && (neck < 0 || Depth(s, j) < Depth(s, neck))) neck = j;
-    }
-    if (At(roles, Role::kHead) < 0) At(roles, Role::kHead) = head;
-    if (At(roles, Role::kNeck) < 0) At(roles, Role::kNeck) = neck;
+// The neck and head by name ("neck*", "head"; the shallowest of each), -1 where none.
+struct NamedTop {
+  int neck = -1, head = -1;
+};
+NamedTop FindNamedTop(const Skeleton& s, const std::vector<NameParts>& names) {
+  NamedTop top;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    const NameParts& p = names[j];
+    if (p.side != 0) continue;
+    if ((p.base == "head" || p.base == "mhead") && (top.head < 0 || Depth(s, j) < Depth(s, top.head))) top.head = j;
+    if ((StartsWith(p.base, "neck") || p.base == "mneck") && (top.neck < 0 || Depth(s, j) < Depth(s, top.neck)))
+      top.neck = j;
   }
+  return top;
+}
+
+// Fills the neck and head from `named` where the roles have none, then the trunk from the limbs.
+void FillTrunk(const Skeleton& s, const NamedTop& named, Roles& roles) {
+  if (At(roles, Role::kHead) < 0) At(roles, Role::kHead) = named.head;
+  if (At(roles, Role::kNeck) < 0) At(roles, Role::kNeck) = named.neck;
   int& neck = At(roles, Role::kNeck);
   int& head = At(roles, Role::kHead);
   if (neck >= 0 && head >= 0 && !IsAncestor(s, neck, head)) neck = -1;
@@ -241,7 +248,7 @@ Roles ByConvention(const Skeleton& s, const std::vector<NameParts>& names, const
     const NameParts& p = names[j];
     if (p.side == 0) continue;
     for (int limb = 0; limb < kNumLimbs; ++limb)
-      for (const char* name : c.limbs[limb])
+      for (std::string_view name : c.limbs[limb])
         if (p.base == name) {
           // Prefer the shallowest joint, a helper's "__" name (MakeHuman's offset joints) last.
           int& slot = At(roles, LimbRole(p.side, limb));
@@ -381,8 +388,11 @@ Vec3 DetectUp(const Skeleton& s, const Clip& clip, const Roles& roles) {
   const int top = At(roles, Role::kHead) >= 0 ? At(roles, Role::kHead) : At(roles, Role::kNeck);
   Vec3 sum = Vec3::Zero();
   const int step = std::max(1, clip.num_frames / 32);
+  const std::vector<int> joints = WithAncestors(s, {top, At(roles, Role::kLeftFoot), At(roles, Role::kRightFoot)});
+  std::vector<Quat> world(s.num_joints());
+  std::vector<Vec3> p(s.num_joints());
   for (int f = 0; f < clip.num_frames; f += step) {
-    const std::vector<Vec3> p = PosePositions(s, &clip, f);
+    FramePositions(clip, f, joints, world.data(), p.data());
     sum += (p[top] - 0.5 * (p[At(roles, Role::kLeftFoot)] + p[At(roles, Role::kRightFoot)])).normalized();
   }
   int axis = 0;
@@ -409,8 +419,14 @@ bool StandsUpright(const Skeleton& s, const Clip& clip, const Roles& roles, cons
   };
   if (upright(PosePositions(s, nullptr, 0))) return true;
   const int step = std::max(1, clip.num_frames / 32);
-  for (int f = 0; f < clip.num_frames; f += step)
-    if (upright(PosePositions(s, &clip, f))) return true;
+  const std::vector<int> joints = WithAncestors(
+      s, {At(roles, Role::kPelvis), At(roles, Role::kLeftFoot), At(roles, Role::kRightFoot), chest});
+  std::vector<Quat> world(s.num_joints());
+  std::vector<Vec3> p(s.num_joints());
+  for (int f = 0; f < clip.num_frames; f += step) {
+    FramePositions(clip, f, joints, world.data(), p.data());
+    if (upright(p)) return true;
+  }
   return false;
 }
 
@@ -475,12 +491,13 @@ absl::StatusOr<Rig> FindRig(const Clip& clip, const RigOptions& options) {
   int best_count = -1;
   std::vector<NameParts> names;
   for (const std::string& name : s.names) names.push_back(SplitName(name));
+  const NamedTop named_top = FindNamedTop(s, names);
   for (const Convention& c : Conventions()) {
     Roles roles = ByConvention(s, names, c);
     for (int i = 0; i < kNumRoles; ++i)
       if (given[i] >= 0) roles[i] = given[i];
     KeepChainsConsistent(s, roles);
-    FillTrunk(s, names, roles);
+    FillTrunk(s, named_top, roles);
     const int count = CountRoles(roles) - static_cast<int>(MissingRequired(roles).size()) * kNumRoles;
     if (count > best_count) best = roles, best_name = c.name, best_count = count;
   }

@@ -135,10 +135,6 @@ Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
   return axis * (std::abs(along - angle) < kPi ? angle : WrapNear(angle, along));
 }
 
-Quat QuatCloseTo(const Quat& q, const Quat& previous) {
-  return q.dot(previous) < 0 ? Quat(-q.coeffs()) : q;
-}
-
 Quat QuatFromAxisAngle(const Vec3& axis, double angle) {
   const double length = axis.norm();
   if (length == 0) return Quat::Identity();

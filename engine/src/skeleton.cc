@@ -49,6 +49,16 @@ struct AllJoints {
 };
 }  // namespace
 
+std::vector<int> WithAncestors(const Skeleton& skeleton, const std::vector<int>& joints) {
+  std::vector<bool> read(skeleton.num_joints(), false);
+  for (int start : joints)
+    for (int k = start; k >= 0 && !read[k]; k = skeleton.parents[k]) read[k] = true;
+  std::vector<int> out;
+  for (int j = 0; j < skeleton.num_joints(); ++j)
+    if (read[j]) out.push_back(j);
+  return out;
+}
+
 void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Vec3* translations,
                        Quat* world_rotations, Vec3* world_positions) {
   ForwardKinematicsOf(skeleton, AllJoints{skeleton.num_joints()}, rotations, translations, world_rotations,

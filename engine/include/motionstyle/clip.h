@@ -71,6 +71,12 @@ absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout);
 // World positions of every joint in every frame: num_frames * num_joints, frame-major.
 std::vector<Vec3> WorldPositions(const Clip& clip);
 
+// World rotations and positions of `joints` (skeleton.h's WithAncestors: ascending, parents
+// included) in frame `frame`, into arrays of num_joints entries; the other entries are left
+// as they were. For reading a few joints of a large rig.
+void FramePositions(const Clip& clip, int frame, const std::vector<int>& joints, Quat* world_rotations,
+                    Vec3* world_positions);
+
 // True when two frame rates are one (within 1e-6 relative: "0.0333333" in a file is 30).
 inline bool SameFrameRate(double a, double b) { return std::abs(a - b) <= 1e-6 * std::abs(b); }
 

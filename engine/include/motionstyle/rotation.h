@@ -40,7 +40,7 @@ Quat QuatFromExpMap(const Vec3& v);
 Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous);
 
 // q or -q, whichever is closer to `previous` (same rotation; continuous for interpolation).
-Quat QuatCloseTo(const Quat& q, const Quat& previous);
+inline Quat QuatCloseTo(const Quat& q, const Quat& previous) { return q.dot(previous) < 0 ? Quat(-q.coeffs()) : q; }
 
 // Rotation about `axis` (any non-zero length; normalised here) by `angle` radians; the
 // identity for a zero axis.

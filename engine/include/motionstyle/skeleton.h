@@ -27,6 +27,10 @@ struct Skeleton {
 void ForwardKinematics(const Skeleton& skeleton, const Quat* rotations, const Vec3* translations,
                        Quat* world_rotations, Vec3* world_positions);
 
+// `joints` (entries below 0 ignored) and all their ancestors, ascending: the joints the
+// subset ForwardKinematics below needs to place them.
+std::vector<int> WithAncestors(const Skeleton& skeleton, const std::vector<int>& joints);
+
 // The same for the joints in `joints` only (ascending, each one's parent listed too): the
 // others' outputs are left as they were. For callers that read a few joints of a large rig.
 void ForwardKinematics(const Skeleton& skeleton, const std::vector<int>& joints, const Quat* rotations,
