@@ -233,6 +233,41 @@ TEST(RigTest, ZUpMetresComeOutInTheirOwnAxisAndUnits) {
   EXPECT_EQ(back_b.skeleton.offsets, zup.skeleton.offsets);
 }
 
+// The model's own joint names and parents in other units or another up axis (a bundled clip
+// exported from a Z-up tool in metres) are converted exactly, not taken as centimetres +Y up.
+TEST(RigTest, TheModelsSkeletonInMetresZUpIsConverted) {
+  const Model& model = testing::BundledModel();
+  const Clip clip = SubClip(testing::ExampleClip("dataset-2_walk_normal_001.bvh"), 0, 60);
+  ASSERT_GT(clip.num_frames, 0);
+  const Clip zup = ZUpMetres(clip);
+  auto as_is = BindRig(model, clip), converted = BindRig(model, zup);
+  ASSERT_TRUE(as_is.ok()) << as_is.status();
+  ASSERT_TRUE(converted.ok()) << converted.status();
+  EXPECT_FALSE(as_is->retargeted);
+  ASSERT_TRUE(converted->retargeted);
+  EXPECT_TRUE(converted->units_only);
+  EXPECT_EQ(converted->user.rig.units, "m");
+  EXPECT_EQ(converted->user.rig.up, "+z");
+  // On the model: the clip in centimetres, Y up; and back: the metres, Z up, as given.
+  const Clip on_model = ToModelRig(*converted, zup);
+  const auto worst = [](const Clip& x, const Clip& y) {
+    const std::vector<Vec3> px = WorldPositions(x), py = WorldPositions(y);
+    double w = px.size() == py.size() ? 0 : 1e300;
+    for (std::size_t i = 0; i < px.size() && i < py.size(); ++i) w = std::max(w, (px[i] - py[i]).norm());
+    return w;
+  };
+  EXPECT_LT(worst(clip, on_model), 1e-9) << "cm";
+  const Clip back = FromModelRig(*converted, on_model, zup, {});
+  EXPECT_LT(worst(zup, back), 1e-11) << "m";
+  EXPECT_EQ(back.skeleton.names, zup.skeleton.names);
+  // A unit or axis given explicitly counts too.
+  RigOptions metres;
+  metres.units = "m";
+  auto forced = BindRig(model, clip, metres);
+  ASSERT_TRUE(forced.ok()) << forced.status();
+  EXPECT_TRUE(forced->retargeted);
+}
+
 // A stream on another rig gives what the whole-clip edge gives, message by message.
 TEST(RigStreamTest, MessagesGiveTheWholeClipsRetargeting) {
   const Model& model = testing::BundledModel();

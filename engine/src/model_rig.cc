@@ -21,12 +21,14 @@ absl::StatusOr<RigPose> ModelRigPose(const Model& model) {
 
 absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const RigOptions& options) {
   RigBinding binding;
-  if (DescribeSkeletonMismatch(model.layout, clip.skeleton).empty() && options.map.empty()) return binding;
+  const bool models_skeleton = DescribeSkeletonMismatch(model.layout, clip.skeleton).empty() && options.map.empty();
   auto rig = FindRig(clip, options);
+  if (models_skeleton && (!rig.ok() || (rig->cm_per_unit == 1 && rig->up_axis == Vec3::UnitY()))) return binding;
   if (!rig.ok()) return rig.status();
   auto model_pose = ModelRigPose(model);
   if (!model_pose.ok()) return model_pose.status();
   binding.retargeted = true;
+  binding.units_only = models_skeleton;
   binding.model = *std::move(model_pose);
   binding.user = MakeRigPose(clip, *rig);
   binding.user_floor = FloorHeight(clip, binding.user);
@@ -35,6 +37,7 @@ absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const R
 
 Clip ToModelRig(const RigBinding& binding, const Clip& clip) {
   if (!binding.retargeted) return clip;
+  if (binding.units_only) return InCommonFrame(clip, binding.user.rig);
   return Retarget(clip, binding.user, binding.user_floor, binding.model, binding.model_floor);
 }
 
@@ -50,6 +53,7 @@ absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const R
 Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,
                   const std::vector<double>& source_time) {
   if (!binding.retargeted) return on_model;
+  if (binding.units_only) return FromCommonFrame(on_model, binding.user.rig);
   return Retarget(on_model, binding.model, binding.model_floor, binding.user, binding.user_floor,
                   {&user_source, source_time});
 }

@@ -145,9 +145,10 @@ double FloorHeight(const Clip& clip, const RigPose& pose) {
   return clip.num_frames > 0 ? floor : 0;
 }
 
-Clip InCommonFrame(const Clip& clip, const Rig& rig) {
-  const Quat up = Quat::FromTwoVectors(rig.up_axis, Vec3::UnitY());
-  const double cm = rig.cm_per_unit;
+namespace {
+
+// `clip` with every length times `cm` and the roots turned by `up`.
+Clip Converted(const Clip& clip, const Quat& up, double cm) {
   Clip out = clip;
   for (Vec3& o : out.skeleton.offsets) o *= cm;
   for (Vec3& e : out.skeleton.end_sites) e *= cm;
@@ -160,6 +161,16 @@ Clip InCommonFrame(const Clip& clip, const Rig& rig) {
       }
     }
   return out;
+}
+
+}  // namespace
+
+Clip InCommonFrame(const Clip& clip, const Rig& rig) {
+  return Converted(clip, Quat::FromTwoVectors(rig.up_axis, Vec3::UnitY()), rig.cm_per_unit);
+}
+
+Clip FromCommonFrame(const Clip& clip, const Rig& rig) {
+  return Converted(clip, Quat::FromTwoVectors(Vec3::UnitY(), rig.up_axis), 1 / rig.cm_per_unit);
 }
 
 Clip Retarget(const Clip& from, const RigPose& from_pose, double from_floor, const RigPose& to_pose, double to_floor,

@@ -46,6 +46,8 @@ const Model& BundledModel() {
   return model;
 }
 
+Clip ExampleClip(const std::string& name) { return ReadTestClip(MOTIONSTYLE_SOURCE_DIR "/examples/" + name); }
+
 Clip ReadTestClip(const std::string& path) {
   auto bvh = ReadBvhFile(path);
   EXPECT_TRUE(bvh.ok()) << bvh.status();

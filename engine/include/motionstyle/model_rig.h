@@ -3,7 +3,7 @@
 // Every program that hands a clip to the model (the CLI, the server, the client's streams
 // through the server, the benchmarks) brings it onto the model's skeleton with ToModelRig and takes the result back with
 // FromModelRig, so there is one place where rigs, units and up axes are dealt with. A clip
-// already on the model's skeleton (same joint names and parents) passes through untouched,
+// already on the model's skeleton (same joint names and parents, centimetres, +Y up) passes through untouched,
 // so the bundled rig's results are exactly those of the model alone.
 #pragma once
 
@@ -18,7 +18,10 @@ namespace motionstyle {
 
 // How clips of one user rig are brought onto the model and back.
 struct RigBinding {
-  bool retargeted = false;   // false: the rig is the model's own skeleton
+  bool retargeted = false;   // false: the rig is the model's own skeleton, cm, +Y up
+  // The model's own skeleton in other units or another up axis (a bundled clip exported in
+  // metres, Z up): only converted (InCommonFrame and back), exactly. Implies retargeted.
+  bool units_only = false;
   RigPose user, model;       // set when retargeted
   double user_floor = 0;     // the user's floor height (FloorHeight), in the common frame
   double model_floor = 0;    // the model's (0: the training data's floor)
@@ -29,7 +32,9 @@ struct RigBinding {
 absl::StatusOr<RigPose> ModelRigPose(const Model& model);
 
 // The binding of `clip`'s rig: found with FindRig(clip, options), its floor from `clip`'s
-// frames. Errors are FindRig's (not a humanoid, naming the missing roles; a bad option).
+// frames. A clip with the model's joint names and parents is not retargeted: passed through
+// in centimetres +Y up (as detected or given), converted otherwise (units_only). Errors are
+// FindRig's (not a humanoid, naming the missing roles; a bad option).
 absl::StatusOr<RigBinding> BindRig(const Model& model, const Clip& clip, const RigOptions& options = {});
 
 // `clip` on the model's skeleton, frame for frame at its own frame rate (the model's codec

@@ -47,6 +47,9 @@ double FloorHeight(const Clip& clip, const RigPose& pose);
 // its own skeleton: for drawing or measuring rigs of every tool alike.
 Clip InCommonFrame(const Clip& clip, const Rig& rig);
 
+// InCommonFrame's inverse: a clip +Y up in centimetres back in the rig's up axis and units.
+Clip FromCommonFrame(const Clip& clip, const Rig& rig);
+
 // What retargeting keeps of the target's own motion: the rotations (and translations, pelvis
 // excepted) of every joint no role maps, from `clip` (on the target's skeleton) at the
 // times `times` (seconds of `clip`, one per frame retargeted; empty: frame for frame).
