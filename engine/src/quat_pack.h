@@ -3,7 +3,8 @@
 // in vector registers (one AVX-512 register, two AVX ones), so the per-frame quaternion
 // arithmetic of retarget.cc runs eight frames for the price of about one.
 //
-// Internal to the engine. The formulas are Eigen's (Quaternion::operator*, _transformVector)
+// Internal to the engine. Every operation is forced inline (EIGEN_ALWAYS_INLINE): called,
+// each would pass its eight-lane values through memory. The formulas are Eigen's (Quaternion::operator*, _transformVector)
 // written per component; results agree with Eigen's to rounding, not bit for bit.
 #pragma once
 
@@ -34,12 +35,12 @@ struct Vec3Pack {
   Lanes SquaredNorm() const { return x * x + y * y + z * z; }
 };
 
-inline Vec3Pack operator+(const Vec3Pack& a, const Vec3Pack& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline Vec3Pack operator-(const Vec3Pack& a, const Vec3Pack& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline Vec3Pack Cross(const Vec3Pack& a, const Vec3Pack& b) {
+EIGEN_ALWAYS_INLINE Vec3Pack operator+(const Vec3Pack& a, const Vec3Pack& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+EIGEN_ALWAYS_INLINE Vec3Pack operator-(const Vec3Pack& a, const Vec3Pack& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+EIGEN_ALWAYS_INLINE Vec3Pack Cross(const Vec3Pack& a, const Vec3Pack& b) {
   return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x};
 }
-inline Lanes Dot(const Vec3Pack& a, const Vec3Pack& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+EIGEN_ALWAYS_INLINE Lanes Dot(const Vec3Pack& a, const Vec3Pack& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
 
 struct QuatPack {
   Lanes w, x, y, z;
@@ -57,13 +58,13 @@ struct QuatPack {
   }
 };
 
-inline QuatPack operator*(const QuatPack& a, const QuatPack& b) {
+EIGEN_ALWAYS_INLINE QuatPack operator*(const QuatPack& a, const QuatPack& b) {
   return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
           a.w * b.y + a.y * b.w + a.z * b.x - a.x * b.z, a.w * b.z + a.z * b.w + a.x * b.y - a.y * b.x};
 }
 
 // q applied to v (Eigen's _transformVector: v + 2w (q x v) + q x (2 q x v)).
-inline Vec3Pack operator*(const QuatPack& q, const Vec3Pack& v) {
+EIGEN_ALWAYS_INLINE Vec3Pack operator*(const QuatPack& q, const Vec3Pack& v) {
   const Vec3Pack qv{q.x, q.y, q.z};
   Vec3Pack uv = Cross(qv, v);
   uv = {uv.x + uv.x, uv.y + uv.y, uv.z + uv.z};
@@ -72,19 +73,19 @@ inline Vec3Pack operator*(const QuatPack& q, const Vec3Pack& v) {
 }
 
 // Per lane: `a` where `m`, else `b`.
-inline QuatPack Select(const Mask& m, const QuatPack& a, const QuatPack& b) {
+EIGEN_ALWAYS_INLINE QuatPack Select(const Mask& m, const QuatPack& a, const QuatPack& b) {
   return {m.select(a.w, b.w), m.select(a.x, b.x), m.select(a.y, b.y), m.select(a.z, b.z)};
 }
 
 // q or -q, whichever is on `near`'s side (the same rotation; for interpolating).
-inline QuatPack CloseTo(const QuatPack& q, const QuatPack& near) {
+EIGEN_ALWAYS_INLINE QuatPack CloseTo(const QuatPack& q, const QuatPack& near) {
   const Lanes sign = (q.Dot(near) < 0).select(Lanes::Constant(-1), Lanes::Constant(1));
   return {q.w * sign, q.x * sign, q.y * sign, q.z * sign};
 }
 
 // Normalised linear interpolation from a to b (on a's side) by t per lane; exactly a where t
 // is 0.
-inline QuatPack Nlerp(const QuatPack& a, const QuatPack& b, const Lanes& t) {
+EIGEN_ALWAYS_INLINE QuatPack Nlerp(const QuatPack& a, const QuatPack& b, const Lanes& t) {
   const QuatPack c = CloseTo(b, a);
   const Lanes s = 1 - t;
   const QuatPack mixed = QuatPack{s * a.w + t * c.w, s * a.x + t * c.x, s * a.y + t * c.y, s * a.z + t * c.z}.Normalized();
@@ -93,7 +94,7 @@ inline QuatPack Nlerp(const QuatPack& a, const QuatPack& b, const Lanes& t) {
 
 // The least rotation taking direction a to direction b, per lane (neither zero): Eigen's
 // FromTwoVectors for the lanes where the two are nearly opposite (the axis is then a choice).
-inline QuatPack LeastRotation(const Vec3Pack& a, const Vec3Pack& b) {
+EIGEN_ALWAYS_INLINE QuatPack LeastRotation(const Vec3Pack& a, const Vec3Pack& b) {
   const Lanes ab = (a.SquaredNorm() * b.SquaredNorm()).sqrt();
   const Lanes w = ab + Dot(a, b);
   const Vec3Pack axis = Cross(a, b);
