@@ -12,7 +12,7 @@
 FROM debian:bookworm-slim AS build
 COPY deploy/install-deps.sh /src/deploy/install-deps.sh
 # Dependencies first: this layer is cached while only the sources change.
-RUN /src/deploy/install-deps.sh && rm -rf /var/lib/apt/lists/*
+RUN /src/deploy/install-deps.sh --build && rm -rf /var/lib/apt/lists/*
 COPY . /src
 WORKDIR /src
 # Portable code (no -march=native: the image runs on other CPUs than the one that built it);

@@ -127,8 +127,8 @@ else
 fi
 du -sh "$root/src" | cut -f1
 
-step "deploy/install-deps.sh"
-in_root /bin/bash -c 'cd /src && deploy/install-deps.sh'
+step "deploy/install-deps.sh --build (the Dockerfile's build stage)"
+in_root /bin/bash -c 'cd /src && deploy/install-deps.sh --build'
 if [ "$until" = deps ]; then result=PASS; exit 0; fi
 
 step "cmake configure + build + install"

@@ -3,6 +3,8 @@
 # The README, .ci/run and the Dockerfile all call this script; add a package here and nowhere else.
 #
 #   deploy/install-deps.sh            build + test + benchmark dependencies (developer machine, CI)
+#   deploy/install-deps.sh --build    what building needs, without the browser and Blender the
+#                                     tests drive (the Docker image's build stage)
 #   deploy/install-deps.sh --runtime  only the shared libraries the installed programs load
 set -euo pipefail
 
@@ -17,17 +19,23 @@ build_packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
   prometheus-cpp-dev libspdlog-dev
   python3-grpcio python3-protobuf   # the Python client (python/) and its tests
+  libjs-three              # three.js, embedded in the pages render --html writes
+)
+test_packages=(
+  chromium python3-websocket  # the viewer's browser test drives headless Chromium (tests/viewer_browser_test.py)
+  blender                  # the Blender add-on's test (blender/tests): 3.4.1, ~730 MB, ~80 s to install
 )
 runtime_packages=(
   libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10 libabsl20220623
   libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0
 )
 
-if [ "${1:-}" = "--runtime" ]; then
-  packages=("${runtime_packages[@]}")
-else
-  packages=("${build_packages[@]}")
-fi
+case "${1:-}" in
+  --runtime) packages=("${runtime_packages[@]}") ;;
+  --build) packages=("${build_packages[@]}") ;;
+  "") packages=("${build_packages[@]}" "${test_packages[@]}") ;;
+  *) echo "install-deps: unknown option '$1' (expected --build, --runtime or nothing)" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do
