@@ -448,8 +448,11 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
     auto input = LayoutFromProto(config.input_skeleton(), model_.layout);
     if (!input.ok()) return FromAbsl(input.status());
     stream->layout = std::move(input->layout);
-    if (!input->model_skeleton) {
-      // Refuse a skeleton that is no humanoid now, not at the first frames.
+    {
+      // Every given skeleton goes through the rig edge: another rig is retargeted, the model's
+      // own joints in other units or another up axis converted, and in cm +Y up passed
+      // through (BindRig decides, at the first frames). Refuse a skeleton that is no humanoid
+      // now, not at the first frames.
       const RigOptions rig = RigOptionsFromProto(config.input_rig());
       if (absl::Status checked = RigStream::CheckRig(SkeletonFromBvh(stream->layout), model_.layout.frame_rate, rig);
           !checked.ok())

@@ -19,6 +19,7 @@ absl::StatusOr<Clip> RigStream::In(const Clip& frames) {
     binding_ = *std::move(binding);
     recent_ = RestClip(frames.skeleton, 0, frames.frame_rate);
   }
+  if (!binding_->retargeted) return frames;  // the model's own skeleton, cm, +Y up
   const std::size_t joints = static_cast<std::size_t>(recent_.num_joints());
   recent_.rotations.insert(recent_.rotations.end(), frames.rotations.begin(), frames.rotations.end());
   recent_.translations.insert(recent_.translations.end(), frames.translations.begin(), frames.translations.end());
@@ -34,7 +35,7 @@ absl::StatusOr<Clip> RigStream::In(const Clip& frames) {
 }
 
 void RigStream::Out(std::vector<StreamFrame>* frames) const {
-  if (frames->empty() || !binding_) return;
+  if (frames->empty() || !binding_ || !binding_->retargeted) return;
   const Skeleton& skeleton = model_.layout.skeleton;
   const double rate = model_.layout.frame_rate;
   const std::size_t joints = static_cast<std::size_t>(skeleton.num_joints());
