@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # The README's run command: installs what is missing, builds, starts the gRPC server on the
 # bundled default model and streams a walk through it with the client, frame by frame, in
-# the manner and timing of another walk; then the offline converter's quality report and a
-# pose strip of the result.
+# the manner and timing of another walk; then the offline converter's quality report, the
+# animated 3D viewer of style, source and both results (out/viewer.html) and a pose strip.
 #
 #   deploy/demo.sh [SOURCE.bvh STYLE.bvh]    default: the bundled examples/ normal and active
 #                                             walks; any humanoid rig works
@@ -35,6 +35,7 @@ $client stylize --style "$style_clip" --in "$source_clip" --out out/streamed.bvh
 build/engine/motionstyle stylize --source "$source_clip" --style "$style_clip" --out out/stylized.bvh \
     --time-map out/time_map.csv
 build/engine/motionstyle evaluate out/streamed.bvh --source "$source_clip" --style "$style_clip"
-build/engine/motionstyle render --out out/strip.svg "$style_clip" "$source_clip" out/stylized.bvh out/streamed.bvh \
-    --labels style,source,offline,streamed --frames 120 --every 6
-echo "demo: out/streamed.bvh (through the server), out/stylized.bvh (offline), out/strip.svg (open in a browser)"
+build/engine/motionstyle render "$style_clip" "$source_clip" out/stylized.bvh out/streamed.bvh \
+    --labels style,source,offline,streamed --out out/strip.svg --frames 120 --every 6 \
+    --html out/viewer.html --source source --style style --time-map offline=out/time_map.csv
+echo "demo: out/streamed.bvh (through the server), out/stylized.bvh (offline), out/viewer.html (animated, open it in a browser), out/strip.svg (for documents)"

@@ -13,6 +13,26 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
   file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
   add_executable(motionstyle ${cli_sources})
   target_link_libraries(motionstyle PRIVATE motionstyle_engine CLI11::CLI11 nlohmann_json::nlohmann_json)
+  # The HTML viewer (render --html): its page and Debian's three.js (libjs-three) embedded at
+  # build time, so the binary writes self-contained pages wherever it runs.
+  set(viewer_page ${CMAKE_CURRENT_SOURCE_DIR}/cli/viewer/viewer.html)
+  set(three_js /usr/share/javascript/three/three.min.js)
+  set(orbit_controls /usr/share/javascript/three/examples/js/controls/OrbitControls.js)
+  set(three_licence /usr/share/doc/libjs-three/copyright)
+  foreach(input ${three_js} ${orbit_controls} ${three_licence})
+    if(NOT EXISTS ${input})
+      message(FATAL_ERROR "render --html embeds ${input}, which is missing: install libjs-three (deploy/install-deps.sh)")
+    endif()
+  endforeach()
+  set(viewer_assets ${CMAKE_CURRENT_BINARY_DIR}/viewer_assets.cc)
+  set(embed_script ${CMAKE_CURRENT_SOURCE_DIR}/cli/viewer/embed_assets.cmake)
+  add_custom_command(OUTPUT ${viewer_assets}
+    COMMAND ${CMAKE_COMMAND} -DOUTPUT=${viewer_assets} -DPAGE=${viewer_page} -DTHREE_JS=${three_js}
+            -DORBIT_CONTROLS=${orbit_controls} -DLICENCE=${three_licence} -P ${embed_script}
+    DEPENDS ${viewer_page} ${three_js} ${orbit_controls} ${three_licence} ${embed_script}
+    COMMENT "Embedding the viewer page and three.js")
+  target_sources(motionstyle PRIVATE ${viewer_assets})
+  target_include_directories(motionstyle PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cli)
 endif()
 
 if(MOTIONSTYLE_FUZZ)
