@@ -31,3 +31,6 @@ if(MOTIONSTYLE_BUILD_TESTS)
   set_tests_properties(python_client PROPERTIES TIMEOUT 300 ENVIRONMENT
     "PYTHONPATH=${CMAKE_CURRENT_BINARY_DIR};MOTIONSTYLE_SERVER=$<TARGET_FILE:motionstyle-server>;MOTIONSTYLE_EXAMPLES=${CMAKE_SOURCE_DIR}/examples")
 endif()
+
+# The Blender add-on bundles this package (blender/addon.cmake: its zip and its Blender test).
+include(${CMAKE_SOURCE_DIR}/blender/addon.cmake)

@@ -17,22 +17,23 @@ from __future__ import annotations
 
 import dataclasses
 import os
-from typing import Dict, Iterable, Iterator, List, Optional, Sequence, Union
+from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Union
 
 import grpc
 
-from .bvh import Bvh, BvhError, format_bvh, parse_bvh, read_bvh
+from .bvh import Bvh, BvhError, Joint, format_bvh, format_hierarchy, parse_bvh, read_bvh
 from .v1 import style_service_pb2 as pb
 from .v1 import style_service_pb2_grpc as pb_grpc
 
-__all__ = ["Client", "StylizeResult", "Bvh", "BvhError", "read_bvh", "parse_bvh", "skeleton_proto", "pb"]
+__all__ = ["Client", "StylizeResult", "Bvh", "BvhError", "Joint", "read_bvh", "parse_bvh", "format_bvh",
+           "format_hierarchy", "skeleton_proto", "pb"]
 
 MAX_NOT_FOUND_RETRIES = 3
 
 
 @dataclasses.dataclass
 class StylizeResult:
-    """What stylize_file wrote: the output frames and the source time each one shows."""
+    """What stylize_file wrote (stylize_bvh returns): the output frames and the source time each one shows."""
     frames: List[List[float]]
     source_times: List[float]
     lookahead_frames: int
@@ -162,9 +163,25 @@ class Client:
         style or a blend (ids, StyleInfos or BVH files, registered first) and writes `out` with
         the source's hierarchy and channels. `rig` maps the source's roles when needed."""
         bvh = read_bvh(source)
+        result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid,
+                                  low_latency=low_latency, frames_per_message=frames_per_message, rig=rig,
+                                  name=source)
+        with open(out, "w", encoding="utf-8") as f:
+            f.write(format_bvh(bvh, result.frames, bvh.frame_time))
+        return result
+
+    def stylize_bvh(self, bvh: Bvh, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]], *,
+                    weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
+                    rigid: bool = False, low_latency: bool = False, frames_per_message: int = 8,
+                    rig: Optional[Dict[str, str]] = None, name: str = "the clip",
+                    on_frame: Optional[Callable[[pb.OutputFrame], None]] = None) -> StylizeResult:
+        """stylize_file on a clip in memory (read_bvh, parse_bvh, or built by a tool such as the
+        Blender add-on): returns the output frames, in `bvh`'s hierarchy and channel layout,
+        without writing a file. `name` labels the clip in error messages; `on_frame` is called
+        with each output frame as it arrives (a progress bar)."""
         info = self.model_info()
         if abs(bvh.frame_rate - info.frame_rate) > 1e-3 * info.frame_rate:
-            raise ValueError(f"{source}: {bvh.frame_rate:g} frames/s, the server's model takes {info.frame_rate:g}: "
+            raise ValueError(f"{name}: {bvh.frame_rate:g} frames/s, the server's model takes {info.frame_rate:g}: "
                              f"resample it first (motionstyle-client stylize does)")
         styles = [style] if isinstance(style, (str, pb.StyleInfo)) else list(style)
         config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency)
@@ -183,6 +200,6 @@ class Client:
         for frame in self.stylize_frames(bvh.frames, config, frames_per_message):
             frames.append(list(frame.values))
             times.append(frame.source_time)
-        with open(out, "w", encoding="utf-8") as f:
-            f.write(format_bvh(bvh, frames, bvh.frame_time))
+            if on_frame is not None:
+                on_frame(frame)
         return StylizeResult(frames, times, self._lookahead, self.last_call_retried)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
-from typing import List, Sequence
+from typing import List, Mapping, Optional, Sequence
 
 CHANNEL_NAMES = ("Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation")
 
@@ -114,3 +114,36 @@ def format_bvh(like: Bvh, frames: Sequence[Sequence[float]], frame_time: float) 
     out = [like.hierarchy_text.rstrip("\n"), "MOTION", f"Frames: {len(frames)}", f"Frame Time: {frame_time:.7f}"]
     out += [" ".join(f"{v:.6f}" for v in frame) for frame in frames]
     return "\n".join(out) + "\n"
+
+
+def format_hierarchy(joints: Sequence[Joint], end_sites: Optional[Mapping[int, Sequence[float]]] = None) -> str:
+    """The HIERARCHY text of `joints` (parents before children, one root), for a Bvh built in
+    memory; `end_sites` gives a leaf joint's End Site offset (default: none written)."""
+    children: List[List[int]] = [[] for _ in joints]
+    roots = []
+    for index, joint in enumerate(joints):
+        if joint.parent < 0:
+            roots.append(index)
+        elif joint.parent >= index:
+            raise BvhError(f"joint {joint.name}: expected its parent before it, got parent {joint.parent}")
+        else:
+            children[joint.parent].append(index)
+    if len(roots) != 1:
+        raise BvhError(f"expected one root joint, got {len(roots)}")
+    lines = ["HIERARCHY"]
+
+    def write(index: int, depth: int) -> None:
+        joint, pad = joints[index], "\t" * depth
+        lines.append(f"{pad}{'ROOT' if depth == 0 else 'JOINT'} {joint.name}")
+        lines.append(pad + "{")
+        lines.append(f"{pad}\tOFFSET " + " ".join(f"{v:.9g}" for v in joint.offset))
+        lines.append(f"{pad}\tCHANNELS {len(joint.channels)} " + " ".join(joint.channels))
+        for child in children[index]:
+            write(child, depth + 1)
+        if not children[index] and end_sites and index in end_sites:
+            lines.extend([f"{pad}\tEnd Site", f"{pad}\t{{",
+                          f"{pad}\t\tOFFSET " + " ".join(f"{v:.9g}" for v in end_sites[index]), f"{pad}\t}}"])
+        lines.append(pad + "}")
+
+    write(roots[0], 0)
+    return "\n".join(lines) + "\n"
