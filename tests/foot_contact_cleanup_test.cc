@@ -13,6 +13,7 @@
 #include "motionstyle/gait.h"
 #include "motionstyle/metrics.h"
 #include "motionstyle/synthetic_motion.h"
+#include "test_data.h"
 
 namespace motionstyle {
 namespace {
@@ -214,6 +215,56 @@ TEST(FootContactCleanup, StraightLegsDoNotFlipTheKnee) {
       backwards += (b - on_line).z() < -0.5;
     }
     EXPECT_EQ(backwards, 0) << side;
+  }
+}
+
+}  // namespace
+}  // namespace motionstyle
+
+namespace motionstyle {
+namespace {
+
+// Off-axis rotation of `q` about the unit axis `hinge`, in degrees: the swing part of its
+// swing-twist decomposition.
+double OffAxisDegrees(const Quat& q, const Vec3& hinge) {
+  const Vec3 along = Vec3(q.x(), q.y(), q.z()).dot(hinge) * hinge;
+  const Quat twist = Quat(q.w(), along.x(), along.y(), along.z()).normalized();
+  return (q * twist.conjugate()).angularDistance(Quat::Identity()) * 180 / M_PI;
+}
+
+// The bundled model's knees are hinges (each bends about one axis); the clean-up keeps them
+// so, on a real walk made to slide, while still pinning the feet.
+TEST(FootContactCleanup, KneesStayHinges) {
+  const FeatureLayout& layout = testing::BundledModel().layout;
+  Clip clip = testing::ExampleClip("dataset-2_walk_elderly_009.bvh");
+  ASSERT_GT(clip.num_frames, 60);
+  const int root = layout.trajectory_joint;
+  for (int f = 0; f < clip.num_frames; ++f)
+    clip.translation(f, root) += Vec3(4 * std::sin(2 * M_PI * 0.7 * f / clip.frame_rate), 0, 0);
+  FootCleanupOptions full;
+  full.strength = 1;
+  const Clip cleaned = CleanUpFootContacts(layout, clip, full);
+  EXPECT_LT(FootSkating(layout, cleaned), 0.8 * FootSkating(layout, clip));
+  EXPECT_LE(MaxBoneLengthError(cleaned, clip), 1e-4);
+  const FootJoints feet = FindFeet(layout);
+  for (int contact : {feet.left, feet.right}) {
+    std::vector<int> chain;  // from the contact up to the hip, the first joint below the root
+    for (int j = contact; j >= 0 && j != root; j = layout.skeleton.parents[j]) chain.push_back(j);
+    ASSERT_GE(chain.size(), 3u);
+    const int knee = chain[chain.size() - 2];
+    const auto it = std::find(layout.rotating_joints.begin(), layout.rotating_joints.end(), knee);
+    ASSERT_NE(it, layout.rotating_joints.end());
+    const Vec3 hinge = Eigen::AngleAxisd(layout.reference[it - layout.rotating_joints.begin()]).axis();
+    double before = 0, after = 0, bend = 0;
+    for (int f = 0; f < clip.num_frames; ++f) {
+      before = std::max(before, OffAxisDegrees(clip.rotation(f, knee), hinge));
+      after = std::max(after, OffAxisDegrees(cleaned.rotation(f, knee), hinge));
+      bend = std::max(bend, clip.rotation(f, knee).angularDistance(cleaned.rotation(f, knee)) * 180 / M_PI);
+    }
+    std::printf("%s: off-axis rotation at most %.3f deg before the clean-up, %.3f after; bend changed up to %.2f deg\n",
+                layout.skeleton.names[knee].c_str(), before, after, bend);
+    EXPECT_GT(bend, 0.5) << "the clean-up did move the knee";
+    EXPECT_LE(after, before + 0.01);
   }
 }
 

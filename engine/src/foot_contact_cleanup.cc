@@ -10,7 +10,14 @@ namespace {
 
 struct Leg {
   int hip = -1, knee = -1, ankle = -1, contact = -1;
+  // The knee's flexion axis in its parent's (the thigh's) frame, which is also its own:
+  // the axis of the training data's mean knee rotation (FeatureLayout::reference). Zero when
+  // the layout gives none (identity references): the knee then bends in the leg's plane.
+  Vec3 hinge = Vec3::Zero();
 };
+
+// Below this mean bend the reference rotation's axis says nothing about the knee's hinge.
+constexpr double kMinHingeDegrees = 5;
 
 // Hip, knee and ankle on the way from the trajectory joint down to `contact`: the first three
 // joints below the trajectory joint (the contact may be the ankle itself or below it).
@@ -20,7 +27,14 @@ Leg FindLeg(const FeatureLayout& layout, int contact) {
   Leg leg;
   if (chain.size() < 3 || contact < 0) return leg;
   std::reverse(chain.begin(), chain.end());
-  return {chain[0], chain[1], chain[2], contact};
+  leg = {chain[0], chain[1], chain[2], contact};
+  const auto& rotating = layout.rotating_joints;
+  const auto it = std::find(rotating.begin(), rotating.end(), leg.knee);
+  if (it != rotating.end() && static_cast<std::size_t>(it - rotating.begin()) < layout.reference.size()) {
+    const Eigen::AngleAxisd mean(layout.reference[it - rotating.begin()]);
+    if (std::abs(mean.angle()) > kMinHingeDegrees * M_PI / 180) leg.hinge = mean.axis().normalized();
+  }
+  return leg;
 }
 
 double SafeAcos(double x) { return std::acos(std::clamp(x, -1.0, 1.0)); }
@@ -54,6 +68,37 @@ void SolveTwoBone(const Leg& leg, const Vec3& target, const Vec3& forward, const
   const Quat r2 = swing ? QuatFromAxisAngle(a_inv * axis1, ac_at_0) : Quat::Identity();
   *hip_local = (*hip_local * (r0 * r2)).normalized();
   *knee_local = (*knee_local * r1).normalized();
+}
+
+// The same with the knee a hinge: the knee turns about its own flexion axis by the angle that
+// gives the hip-ankle distance (closed form, the smallest turn), then the hip takes the rest,
+// swinging the leg the least that points it at `target`. The knee's off-axis rotation stays
+// what it was, as in real motion (every knee of the bundled data bends about one axis).
+void SolveHinge(const Leg& leg, const Vec3& target, const std::vector<Quat>& world_rotation,
+                const std::vector<Vec3>& world_position, Quat* hip_local, Quat* knee_local) {
+  const Vec3 a = world_position[leg.hip], b = world_position[leg.knee], c = world_position[leg.ankle];
+  const double lab = (b - a).norm(), lcb = (c - b).norm();
+  if (lab < 1e-9 || lcb < 1e-9) return;
+  const double lat = std::clamp((target - a).norm(), 1e-6, (lab + lcb) * 0.9999);
+  const Quat& hip_world = world_rotation[leg.hip];
+  const Vec3 n = (hip_world * leg.hinge).normalized();  // the knee's axis in the world
+  // c(t) = b + R(n, t) (c - b); |c(t) - a|^2 = lat^2 is K + A cos t + B sin t = C.
+  const Vec3 u = c - b, u_axis = u.dot(n) * n, u_perp = u - u_axis, thigh = b - a;
+  const double K = thigh.dot(u_axis), A = thigh.dot(u_perp), B = thigh.dot(n.cross(u_perp));
+  const double C = 0.5 * (lat * lat - lab * lab - lcb * lcb), R = std::hypot(A, B);
+  double turn = 0;
+  if (R > 1e-9) {
+    const double phi = std::atan2(B, A), d = SafeAcos((C - K) / R);
+    const auto wrapped = [](double t) { return std::remainder(t, 2 * M_PI); };
+    const double t1 = wrapped(phi + d), t2 = wrapped(phi - d);
+    turn = std::abs(t1) <= std::abs(t2) ? t1 : t2;
+  }
+  const Quat knee_turn(Eigen::AngleAxisd(turn, leg.hinge));
+  *knee_local = (knee_turn * *knee_local).normalized();
+  const Vec3 c_new = b + Quat(Eigen::AngleAxisd(turn, n)) * u;
+  if ((c_new - a).norm() < 1e-9 || (target - a).norm() < 1e-9) return;
+  const Quat swing = Quat::FromTwoVectors(c_new - a, target - a);
+  *hip_local = (*hip_local * (hip_world.conjugate() * swing * hip_world)).normalized();
 }
 
 }  // namespace
@@ -113,8 +158,12 @@ Clip CleanUpFootContacts(const FeatureLayout& layout, const Clip& clip, const Fo
       const Quat ankle_world = world_rotation[leg.ankle];
       const double heading = HeadingOf(layout, world_rotation[layout.trajectory_joint]);
       const Vec3 forward(std::sin(heading), 0, std::cos(heading));
-      SolveTwoBone(leg, world_position[leg.ankle] + d, forward, world_rotation, world_position,
-                   &out.rotation(f, leg.hip), &out.rotation(f, leg.knee));
+      if (leg.hinge.squaredNorm() > 0)
+        SolveHinge(leg, world_position[leg.ankle] + d, world_rotation, world_position, &out.rotation(f, leg.hip),
+                   &out.rotation(f, leg.knee));
+      else
+        SolveTwoBone(leg, world_position[leg.ankle] + d, forward, world_rotation, world_position,
+                     &out.rotation(f, leg.hip), &out.rotation(f, leg.knee));
       // Keep the ankle's world orientation, so the foot below it moves rigidly with the ankle.
       ForwardKinematics(out.skeleton, &out.rotation(f, 0), &out.translation(f, 0), world_rotation.data(),
                         world_position.data());

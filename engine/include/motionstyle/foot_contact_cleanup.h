@@ -3,7 +3,10 @@
 // speed. Contacts are read on the clip itself; during each, the foot is pulled toward where
 // it stood at the contact's middle with two-bone IK on the leg, the pull fading in before
 // the contact and out after it, so the leg never snaps. Only the hip and knee
-// rotations change (the ankle keeps its world orientation), so bone lengths stay exact.
+// rotations change (the ankle keeps its world orientation), so bone lengths stay exact. The
+// knee stays a hinge: it turns about its own flexion axis (the axis of the layout's mean
+// knee rotation, FeatureLayout::reference) and the hip takes the rest; a layout without one
+// (identity references) bends the knee in the plane of the leg and the walking direction.
 #pragma once
 
 #include <vector>
