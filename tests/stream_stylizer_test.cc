@@ -168,6 +168,24 @@ TEST_F(SyntheticStream, MessageSizeDoesNotChangeTheResult) {
   EXPECT_LE(MeanJointPositionError(model.layout, one.clip, many.clip), 1e-3);
 }
 
+// A rigid stream keeps the source's timing: one output frame per source frame, the last
+// included, each showing its own source frame, whatever the length and message size.
+TEST_F(SyntheticStream, RigidStreamsGiveEverySourceFrame) {
+  const StyleBank bank = *BuildStyleBank(model, Walk(2.2));
+  StreamOptions rigid;
+  rigid.elastic = false;
+  for (int frames : {273, 288, 301})
+    for (int chunk : {1, 8}) {
+      const Clip source = Walk(1.6, frames);
+      auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, rigid);
+      const Streamed out = StreamClip(*stream, source, chunk);
+      ASSERT_EQ(out.clip.num_frames, frames) << chunk << "-frame messages";
+      double worst = 0;
+      for (int f = 0; f < frames; ++f) worst = std::max(worst, std::abs(out.source_time[f] * source.frame_rate - f));
+      EXPECT_LT(worst, 1e-6) << frames << " frames, " << chunk << "-frame messages";
+    }
+}
+
 // Largest frame-to-frame move of any joint over a sequence of poses, leaving out the last
 // frames, where the clip's end (zero padding after the last latent, as offline) dominates.
 double LargestMove(const Skeleton& skeleton, std::vector<StreamFrame> frames) {

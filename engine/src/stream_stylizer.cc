@@ -500,7 +500,9 @@ double ResolvedSource(const State& s) {
 double TrackFrameAt(Track& t, double f) {
   while (t.inverse_cursor + 1 < t.source_frame.end() && t.source_frame[t.inverse_cursor + 1] <= f) ++t.inverse_cursor;
   const long c = std::max(t.inverse_cursor, t.source_frame.begin());
-  if (c + 1 >= t.source_frame.end()) return static_cast<double>(c);
+  // Past the track's last frame (the source's final frame, which no patch starts at): the
+  // source's own rate, so the stream's last source frame gets its output frame too.
+  if (c + 1 >= t.source_frame.end()) return c + std::max(0.0, f - t.source_frame[c]);
   const double a = t.source_frame[c], b = t.source_frame[c + 1];
   return c + std::clamp((f - a) / (b - a), 0.0, 1.0);
 }
