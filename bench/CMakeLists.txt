@@ -6,3 +6,7 @@ foreach(source ${bench_sources})
   add_executable(${name} ${source})
   target_link_libraries(${name} PRIVATE motionstyle_engine benchmark::benchmark)
 endforeach()
+# Figures that are measured, not timed (a plain program, no Google Benchmark): how much of
+# the style the offline and the streamed converter keep, by the style distance (style_distance.h).
+add_executable(style_quality ${CMAKE_CURRENT_SOURCE_DIR}/style_quality.cc)
+target_link_libraries(style_quality PRIVATE motionstyle_engine)

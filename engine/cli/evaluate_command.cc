@@ -1,4 +1,5 @@
-// motionstyle evaluate: quality measures of a converted clip beside its source and style.
+// motionstyle evaluate: quality measures of a converted clip beside its source and style, and
+// with --style-reference its style distance to real clips of the style (style_distance.h).
 #include <cstdio>
 #include <memory>
 #include <optional>
@@ -42,7 +43,36 @@ void PrintSummary(const QualityReport& out, const QualityReport& source, const Q
   PrintRatio("jerk", Ratio(out.jerk, source.jerk));
 }
 
-void PrintJson(const std::vector<Row>& rows) {
+std::string Normalised(std::optional<double> value) {
+  char text[32];
+  if (!value) return "n/a";
+  std::snprintf(text, sizeof text, "%.2f", *value + 0.0);  // no "-0.00"
+  return text;
+}
+
+void PrintStyleDistance(const std::vector<Row>& rows, const StyleDistanceReport& d) {
+  const StyleReference& r = d.reference;
+  std::printf("style distance (0 = real clips of the style, 1 = the neutral clips):");
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    std::printf("%s %s %s", i ? "," : "", rows[i].name, Normalised(d.normalised[i]).c_str());
+  std::printf("\n");
+  if (!d.normalised[0])
+    std::printf("  n/a: the neutral clips are no farther from the reference (%.2f) than its own clips are (%.2f)\n",
+                r.neutral, r.real);
+  std::printf("  against %zu real clips of the style (%d windows of %.1f s, %d components)", d.reference_files.size(),
+              r.num_windows, r.options.window_seconds, static_cast<int>(r.basis.cols()));
+  if (!d.left_out.empty()) {
+    std::printf("; left out as the style clip:");
+    for (const std::string& f : d.left_out) std::printf(" %s", f.c_str());
+  }
+  std::printf("\n  neutral: %s\n", d.neutral_files.size() == 1 && d.neutral_files[0] == rows[1].file
+                                        ? "the source"
+                                        : (std::to_string(d.neutral_files.size()) + " clips").c_str());
+  std::printf("  Frechet distance: output %.2f; real clips %.2f (median, each to the others); neutral %.2f (mean)\n",
+              d.raw[0], r.real, r.neutral);
+}
+
+void PrintJson(const std::vector<Row>& rows, const std::optional<StyleDistanceReport>& style_distance) {
   nlohmann::json j;
   j["units"] = QualityUnitsJson();
   for (const Row& r : rows) {
@@ -53,6 +83,12 @@ void PrintJson(const std::vector<Row>& rows) {
   j["cadence_moved_percent"] = OptionalJson(CadenceMovedPercent(source.cadence, style.cadence, out.cadence));
   j["skating_ratio"] = OptionalJson(Ratio(out.skating, source.skating));
   j["jerk_ratio"] = OptionalJson(Ratio(out.jerk, source.jerk));
+  j["style_distance"] = nullptr;  // without --style-reference
+  if (style_distance) {
+    std::vector<std::string> names;
+    for (const Row& r : rows) names.push_back(r.name);
+    j["style_distance"] = StyleDistanceJson(*style_distance, names);
+  }
   std::printf("%s\n", j.dump(2).c_str());
 }
 
@@ -63,6 +99,7 @@ void AddEvaluateCommand(CLI::App& app) {
                                              "beside its source and style, on any humanoid rig");
   struct Args {
     std::string out, source, style, model;
+    std::vector<std::string> style_reference, neutral_reference;
     double contact_threshold = 2;
     bool json = false;
     RigArgs rig;
@@ -75,6 +112,13 @@ void AddEvaluateCommand(CLI::App& app) {
   cmd->add_option("--contact-threshold", args->contact_threshold,
                   "Height above its floor (cm) under which a foot counts as planted")
       ->capture_default_str();
+  cmd->add_option("--style-reference", args->style_reference,
+                  "Real clips of the target style for the style distance: files, folders (every .bvh below) or "
+                  "quoted patterns ('data/walk_active_*.bvh'); the --style clip is left out (same file or same motion)")
+      ->expected(1, -1);
+  cmd->add_option("--neutral-reference", args->neutral_reference,
+                  "Unstylised clips that place 1 on the style distance's scale (default: the --source)")
+      ->expected(1, -1);
   cmd->add_flag("--json", args->json, "Print one JSON object instead of the table");
   AddRigOptions(cmd, &args->rig);
   cmd->callback([args] {
@@ -88,11 +132,21 @@ void AddEvaluateCommand(CLI::App& app) {
     for (std::size_t i = 0; i < clips.size(); ++i)
       rows.push_back({inputs[i].first, inputs[i].second,
                       MeasureAgainstSource(model, clips[i], clips[1], args->contact_threshold)});
+    if (!args->neutral_reference.empty() && args->style_reference.empty())
+      Fail("--neutral-reference needs --style-reference (the real clips of the style)");
+    std::optional<StyleDistanceReport> style_distance;
+    if (!args->style_reference.empty()) {
+      std::vector<std::pair<std::string, const MeasurableClip*>> measured;
+      for (std::size_t i = 0; i < clips.size(); ++i) measured.emplace_back(inputs[i].second, &clips[i]);
+      style_distance = MeasureStyleDistanceOrExit(model, args->style_reference, args->neutral_reference, measured,
+                                                  /*style=*/2, /*source=*/1, rig);
+    }
     if (args->json) {
-      PrintJson(rows);
+      PrintJson(rows, style_distance);
     } else {
       PrintTable(rows);
       PrintSummary(rows[0].report, rows[1].report, rows[2].report);
+      if (style_distance) PrintStyleDistance(rows, *style_distance);
     }
     if (!rows[0].report.finite) Fail(args->out + ": the output has non-finite values");
   });
