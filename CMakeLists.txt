@@ -39,6 +39,9 @@ find_package(CLI11 REQUIRED)
 # Where the bundled default model lives; programs fall back to it when --model is absent.
 set(MOTIONSTYLE_DEFAULT_MODEL "${CMAKE_CURRENT_SOURCE_DIR}/models/default.safetensors"
     CACHE FILEPATH "Model loaded when no --model is given")
+# The neutral walk streams whiten with when no source statistics are registered.
+set(MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR "${CMAKE_CURRENT_SOURCE_DIR}/examples/dataset-2_walk_normal_001.bvh"
+    CACHE FILEPATH "Neutral prior of the server's streams when no --neutral-prior is given")
 
 add_subdirectory(engine)
 

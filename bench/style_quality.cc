@@ -1,8 +1,9 @@
 // How much of the style each path keeps (issue 10, part 5): real pairs stylised offline (the
 // engine's Stylize, as `motionstyle stylize` does, foot clean-up on) and through the
 // streaming converter (StreamStylizer in 8-frame messages, as the server runs it: default
-// options, and with the source itself as the statistics prior, the service's
-// source_statistics_style_id), judged by the converter-independent style distance
+// options with the server's default neutral prior, with another normal walk as that prior,
+// with the first style's statistics as the prior (no neutral prior), and with the source
+// itself as the statistics prior, the service's source_statistics_style_id), judged by the converter-independent style distance
 // (style_distance.h) to real walks of the target style. Also the normal sources themselves
 // (1 by construction, on average) and real walks of each style held out of every reference
 // (should be about 0).
@@ -74,9 +75,12 @@ Clip Read(const std::string& path) {
   return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path);
 }
 
-Clip StreamThrough(const Model& model, const StyleBank& style, const StyleBank* source_prior, const Clip& source) {
+// `source` through a stream of `style` with these priors (StreamOptions), 8-frame messages.
+Clip StreamThrough(const Model& model, const StyleBank& style, const StyleBank* source_prior,
+                   const StyleBank* neutral_prior, const Clip& source) {
   StreamOptions options;
   options.source_prior = source_prior;
+  options.neutral_prior = neutral_prior;
   auto stream = OrDie(StreamStylizer::Create(model, {&style}, {1.0}, options), "stream");
   std::vector<StreamFrame> frames;
   for (int f = 0; f < source.num_frames; f += 8)
@@ -206,9 +210,15 @@ int main(int argc, char** argv) {
     return j;
   };
 
-  Tally offline, streamed, registered, source_rows, held_out_rows;
+  Tally offline, streamed, other_neutral, style_prior, registered, source_rows, held_out_rows;
   std::vector<StyleBank> source_banks;
   for (const Clip& c : sources) source_banks.push_back(OrDie(BuildStyleBank(model, c), "source bank"));
+  // The server's default neutral prior (the bundled normal walk 001, which is also the first
+  // source here), and a normal walk that is no source, to show the prior need not be the source.
+  const std::string neutral_path = DefaultNeutralPriorPath();
+  const StyleBank neutral_walk = OrDie(BuildStyleBank(model, Read(neutral_path)), neutral_path);
+  if (static_cast<int>(normal_files.size()) <= num_sources) Die("no normal walk beyond the sources");
+  const StyleBank other = OrDie(BuildStyleBank(model, Read(normal_files[num_sources])), normal_files[num_sources]);
   double stylize_s = 0, measure_s = 0;
   for (int s = 0; s < kNumStyles; ++s)
     for (int k = 0; k < styles_per; ++k) {
@@ -217,11 +227,15 @@ int main(int argc, char** argv) {
       for (int i = 0; i < num_sources; ++i) {
         const auto t0 = std::chrono::steady_clock::now();
         const Clip off = OrDie(Stylize(model, sources[i], {{&bank, Curve::Constant(1)}}, StylizeOptions()), "stylize").clip;
-        const Clip stream = StreamThrough(model, bank, nullptr, sources[i]);
-        const Clip reg = StreamThrough(model, bank, &source_banks[i], sources[i]);
+        const Clip stream = StreamThrough(model, bank, nullptr, &neutral_walk, sources[i]);
+        const Clip stream_other = StreamThrough(model, bank, nullptr, &other, sources[i]);
+        const Clip stream_style = StreamThrough(model, bank, nullptr, nullptr, sources[i]);
+        const Clip reg = StreamThrough(model, bank, &source_banks[i], nullptr, sources[i]);
         const auto t1 = std::chrono::steady_clock::now();
         offline.Add(judge(off, s, reference));
         streamed.Add(judge(stream, s, reference));
+        other_neutral.Add(judge(stream_other, s, reference));
+        style_prior.Add(judge(stream_style, s, reference));
         registered.Add(judge(reg, s, reference));
         source_rows.Add(judge(sources[i], s, reference));
         stylize_s += std::chrono::duration<double>(t1 - t0).count();
@@ -250,7 +264,9 @@ int main(int argc, char** argv) {
                 100.0 * t.recognised / t.distances.size(), t.recognised, static_cast<int>(t.distances.size()));
   };
   row("offline Stylize (motionstyle stylize)", offline);
-  row("stream, 8-frame messages, default options", streamed);
+  row("stream, default (bundled neutral walk prior)", streamed);
+  row("stream, another normal walk as neutral prior", other_neutral);
+  row("stream, the first style's statistics (before)", style_prior);
   row("stream, the source as statistics prior", registered);
   row("normal sources themselves", source_rows);
   row("other normal walks (not in the neutral set)", normal_rows);

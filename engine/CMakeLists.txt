@@ -7,7 +7,8 @@ target_link_libraries(motionstyle_engine
   PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings OpenMP::OpenMP_CXX
   PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(motionstyle_engine PRIVATE
-  MOTIONSTYLE_DEFAULT_MODEL="${MOTIONSTYLE_DEFAULT_MODEL}")
+  MOTIONSTYLE_DEFAULT_MODEL="${MOTIONSTYLE_DEFAULT_MODEL}"
+  MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR="${MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR}")
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
   file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)

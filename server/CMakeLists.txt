@@ -23,3 +23,5 @@ include(GNUInstallDirs)
 install(TARGETS motionstyle-server RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(FILES ${MOTIONSTYLE_DEFAULT_MODEL} DESTINATION ${CMAKE_INSTALL_DATADIR}/motionstyle
         RENAME default.safetensors)
+install(FILES ${MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR} DESTINATION ${CMAKE_INSTALL_DATADIR}/motionstyle
+        RENAME neutral_walk.bvh)

@@ -30,6 +30,10 @@ void AddFlags(CLI::App& app, Flags& flags) {
   app.add_option("--listen", c.listen, "gRPC address HOST:PORT (port 0: any free port)")
       ->envname("MOTIONSTYLE_LISTEN")->capture_default_str();
   app.add_option("--model", c.model_path, "model file")->envname("MOTIONSTYLE_MODEL")->capture_default_str();
+  app.add_option("--neutral-prior", c.neutral_prior_path,
+                 "BVH of a neutral walk (any humanoid rig) that streams without registered source statistics "
+                 "whiten with until their own take over; empty: the first style's statistics")
+      ->envname("MOTIONSTYLE_NEUTRAL_PRIOR")->capture_default_str();
   app.add_option("--store", c.store_directory, "style store directory (none: styles in memory only)")
       ->envname("MOTIONSTYLE_STORE");
   app.add_option("--metrics", c.metrics_address, "serve Prometheus metrics on HOST:PORT/metrics (none: off)")

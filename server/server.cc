@@ -10,6 +10,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "logging.h"
+#include "motionstyle/model_rig.h"
+#include "motionstyle/style_bank.h"
 
 namespace motionstyle::server {
 namespace {
@@ -43,6 +45,22 @@ std::string WithPort(const std::string& listen, int port) {
   return absl::StrCat(colon == std::string::npos ? listen : listen.substr(0, colon), ":", port);
 }
 
+// The style bank of the neutral walk at `path` (on any humanoid rig), for streams' priors.
+absl::StatusOr<std::shared_ptr<const StyleBank>> NeutralPrior(const Model& model, const std::string& path) {
+  const auto failed = [&](const absl::Status& s) {
+    return absl::Status(s.code(), absl::StrCat("neutral prior ", path, " (--neutral-prior): ", s.message()));
+  };
+  auto bvh = ReadBvhFile(path);
+  if (!bvh.ok()) return failed(bvh.status());
+  auto clip = ClipFromBvh(*bvh);
+  if (!clip.ok()) return failed(clip.status());
+  auto canonical = CanonicalClip(model, *clip);
+  if (!canonical.ok()) return failed(canonical.status());
+  auto bank = BuildStyleBank(model, *canonical);
+  if (!bank.ok()) return failed(bank.status());
+  return std::make_shared<const StyleBank>(*std::move(bank));
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConfig& config) {
@@ -52,6 +70,12 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
     auto model = LoadModel(config.model_path);
     if (!model.ok()) return model.status();
     s->model_ = std::make_shared<const Model>(*std::move(model));
+  }
+  ServiceOptions service = config.service;
+  if (!config.neutral_prior_path.empty() && service.neutral_prior == nullptr) {
+    auto prior = NeutralPrior(*s->model_, config.neutral_prior_path);
+    if (!prior.ok()) return prior.status();
+    service.neutral_prior = *std::move(prior);
   }
   s->metrics_ = std::make_unique<Metrics>();
   if (!config.metrics_address.empty()) {
@@ -63,7 +87,7 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
   auto store = StyleStore::Open(*s->model_, config.store_directory, config.cache_bytes, s->metrics_.get());
   if (!store.ok()) return store.status();
   s->store_ = *std::move(store);
-  s->service_ = std::make_unique<StyleServiceImpl>(*s->model_, s->store_.get(), s->metrics_.get(), config.service);
+  s->service_ = std::make_unique<StyleServiceImpl>(*s->model_, s->store_.get(), s->metrics_.get(), std::move(service));
   auto credentials = Credentials(config);
   if (!credentials.ok()) return credentials.status();
 
@@ -87,7 +111,8 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
   health->SetServingStatus(true);
   LogEvent(spdlog::level::info, absl::StrCat("listening on ", s->address_),
            {Field("model_id", s->model_->id), Field("tls", config.tls_cert_file.empty() ? "no" : "yes"),
-            Field("max_streams", static_cast<double>(config.service.max_streams))});
+            Field("max_streams", static_cast<double>(config.service.max_streams)),
+            Field("neutral_prior", config.neutral_prior_path.empty() ? "none" : config.neutral_prior_path)});
   return s;
 }
 

@@ -24,6 +24,9 @@ struct ServerConfig {
   // The model: `model` when set (tests share one), else loaded from `model_path`.
   std::shared_ptr<const Model> model;
   std::string model_path;
+  // The neutral walk streams without registered source statistics whiten with
+  // (StreamOptions::neutral_prior); any humanoid rig. Empty: the first style's statistics.
+  std::string neutral_prior_path = DefaultNeutralPriorPath();
   std::string store_directory;            // empty: styles in memory only
   std::string metrics_address;            // HOST:PORT for /metrics; empty: not served
   std::size_t cache_bytes = std::size_t{256} << 20;  // ~200 ten-second styles
@@ -35,7 +38,8 @@ class StyleServer {
  public:
   // Loads the model, opens the store, binds and starts serving; health says SERVING for
   // the overall server and for "motionstyle.v1.StyleService" once this returns. Errors name
-  // what failed (model file, store directory, TLS files, an address that cannot be bound).
+  // what failed (model file, neutral prior, store directory, TLS files, an address that
+  // cannot be bound).
   static absl::StatusOr<std::unique_ptr<StyleServer>> Start(const ServerConfig& config);
   ~StyleServer();  // shuts down at once if Shutdown was not called
 

@@ -443,6 +443,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
     if (stream->source_prior == nullptr) return UnknownStyle(config.source_statistics_style_id());
     options.source_prior = &stream->source_prior->bank;
   }
+  options.neutral_prior = options_.neutral_prior.get();
 
   if (config.has_input_skeleton() && config.input_skeleton().joints_size() > 0) {
     auto input = LayoutFromProto(config.input_skeleton(), model_.layout);

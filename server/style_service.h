@@ -39,6 +39,9 @@ struct ServiceOptions {
   int max_style_frames = 3600;
   // When not empty, every RPC of this service needs "authorization: Bearer <token>".
   std::string auth_token;
+  // The bank of StreamOptions::neutral_prior for streams without source_statistics_style_id
+  // (StyleServer::Start builds it from ServerConfig::neutral_prior_path); null: none.
+  std::shared_ptr<const StyleBank> neutral_prior;
 };
 
 class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Stylize<v1::StyleService::Service> {

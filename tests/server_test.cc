@@ -962,3 +962,34 @@ TEST(ServerRealDataTest, StreamedIsCloseToOfflineOnRealWalks) {
 
 }  // namespace
 }  // namespace motionstyle
+
+namespace motionstyle {
+namespace {
+
+// The neutral prior is read at start: a file that is missing or no humanoid stops the start
+// with a message naming it; an empty path turns it off.
+TEST(ServerNeutralPriorTest, ABadNeutralPriorStopsTheStartNamingTheFile) {
+  TempDir dir("neutral");
+  const std::string snake = dir.path() + "/snake.bvh";
+  std::ofstream(snake) << "HIERARCHY\nROOT a\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
+                          "Xrotation Yrotation\n  JOINT b\n  {\n    OFFSET 0 10 0\n    CHANNELS 3 Zrotation Xrotation "
+                          "Yrotation\n    End Site\n    {\n      OFFSET 0 10 0\n    }\n  }\n}\nMOTION\nFrames: 1\n"
+                          "Frame Time: 0.0333333\n0 0 0 0 0 0 0 0 0\n";
+  for (const std::string& path : {dir.path() + "/missing.bvh", snake}) {
+    server::ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    config.model = DefaultModelShared();
+    config.neutral_prior_path = path;
+    auto started = server::StyleServer::Start(config);
+    ASSERT_FALSE(started.ok()) << path;
+    EXPECT_THAT(std::string(started.status().message()), HasSubstr("neutral prior " + path));
+  }
+  server::ServerConfig off;
+  off.listen = "127.0.0.1:0";
+  off.model = DefaultModelShared();
+  off.neutral_prior_path = "";
+  EXPECT_TRUE(server::StyleServer::Start(off).ok());
+}
+
+}  // namespace
+}  // namespace motionstyle

@@ -10,6 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "motionstyle/stream_stylizer.h"
+#include "motionstyle/stylizer.h"
 #include "test_data.h"
 
 namespace motionstyle {
@@ -95,6 +97,56 @@ TEST(StyleDistanceRealData, HeldOutWalksAreRecognisedAndNormalWalksAreFar) {
   std::printf("held-out normal walks: mean %.2f from the six styles\n", normal_sum / normal_count);
   // Measured: 0.97.
   EXPECT_NEAR(normal_sum / normal_count, 1, 0.2);
+}
+
+// `source` through a default stream of `style` (8-frame messages) with this neutral prior.
+Clip Streamed(const Model& model, const StyleBank& style, const StyleBank* neutral_prior, const Clip& source) {
+  StreamOptions options;
+  options.neutral_prior = neutral_prior;
+  auto stream = StreamStylizer::Create(model, {&style}, {1.0}, options);
+  EXPECT_TRUE(stream.ok()) << stream.status();
+  std::vector<StreamFrame> frames;
+  for (int f = 0; f < source.num_frames; f += 8)
+    EXPECT_TRUE((*stream)->Push(SubClip(source, f, std::min(source.num_frames, f + 8)), &frames).ok());
+  (*stream)->Finish(&frames);
+  Clip out = RestClip(source.skeleton, static_cast<int>(frames.size()), source.frame_rate);
+  for (int f = 0; f < out.num_frames; ++f)
+    for (int j = 0; j < out.num_joints(); ++j)
+      out.rotation(f, j) = frames[f].rotations[j], out.translation(f, j) = frames[f].translations[j];
+  return out;
+}
+
+// The server's default stream whitens with the bundled neutral walk (DefaultNeutralPriorPath)
+// until the stream's own statistics take over: it keeps about as much of the style as the
+// offline converter, where the first style's own statistics as the prior lost much of it.
+TEST(StyleDistanceRealData, TheDefaultStreamKeepsTheStyleAsOfflineDoes) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = testing::BundledModel();
+  const FeatureLayout& layout = model.layout;
+  const std::vector<Clip> normal = Walks("normal");
+  ASSERT_GE(normal.size(), 10u);
+  const std::vector<const Clip*> neutral = Pointers(normal, 0, 10);
+  const StyleBank neutral_walk = *BuildStyleBank(model, testing::ReadTestClip(DefaultNeutralPriorPath()));
+  double offline = 0, stream = 0, style_prior = 0;
+  int n = 0;
+  for (const char* style : {"active", "feminine", "masculine"}) {
+    const std::vector<Clip> walks = Walks(style);
+    ASSERT_GE(walks.size(), 4u) << style;
+    const StyleReference reference = *BuildStyleReference(layout, Pointers(walks, 1, walks.size()), neutral);
+    const StyleBank bank = *BuildStyleBank(model, walks[0]);
+    for (int i : {1, 2, 3}) {  // not normal walk 001, the neutral prior itself
+      const auto d = [&](const Clip& c) { return *NormalisedStyleDistance(reference, *StyleFrechetDistance(layout, reference, c)); };
+      const double o = d(Stylize(model, normal[i], {{&bank, Curve::Constant(1)}}, StylizeOptions())->clip);
+      const double a = d(Streamed(model, bank, &neutral_walk, normal[i])), b = d(Streamed(model, bank, nullptr, normal[i]));
+      std::printf("%-9s source %d: offline %.2f, stream %.2f, stream with the style's statistics %.2f\n", style, i, o, a, b);
+      offline += o, stream += a, style_prior += b, ++n;
+    }
+  }
+  std::printf("mean style distance: offline %.2f, default stream %.2f, with the style's statistics %.2f\n", offline / n,
+              stream / n, style_prior / n);
+  // Measured: offline 0.16, default stream 0.19, with the style's statistics 0.37.
+  EXPECT_LE(stream / n, offline / n + 0.08);
+  EXPECT_LT(stream / n, style_prior / n - 0.1);
 }
 
 }  // namespace

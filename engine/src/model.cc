@@ -236,4 +236,11 @@ std::string DefaultModelPath() {
   return "/usr/local/share/motionstyle/default.safetensors";
 }
 
+std::string DefaultNeutralPriorPath() {
+  if (const char* env = std::getenv("MOTIONSTYLE_NEUTRAL_PRIOR"); env != nullptr && *env != '\0') return env;
+  std::error_code ec;
+  if (std::filesystem::exists(MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR, ec)) return MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR;
+  return "/usr/local/share/motionstyle/neutral_walk.bvh";
+}
+
 }  // namespace motionstyle

@@ -768,12 +768,12 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   const int latent = model.weights.w2.rows();
   s->sum = Eigen::RowVectorXd::Zero(latent);
   s->sum_outer = Eigen::MatrixXd::Zero(latent, latent);
-  s->symmetric_prior = options.source_prior ? options.source_prior->statistics.mean : styles.front()->statistics.mean;
-  s->symmetric_prior_frames = options.source_prior ? options.prior_frames : kSymmetricPriorFrames;
-  // A registered source stands for itself (its clip alone, as offline); a style stands for
-  // motion in general (its clip and mirror).
-  const LatentStatistics& prior =
-      options.source_prior ? options.source_prior->clip_statistics : styles.front()->statistics;
+  // A registered source stands for itself (its clip alone, as offline), a neutral walk for
+  // the source it is not; without either, the first style (its clip and mirror).
+  const StyleBank* prior_bank = options.source_prior ? options.source_prior : options.neutral_prior;
+  s->symmetric_prior = prior_bank ? prior_bank->statistics.mean : styles.front()->statistics.mean;
+  s->symmetric_prior_frames = prior_bank ? options.prior_frames : kSymmetricPriorFrames;
+  const LatentStatistics& prior = prior_bank ? prior_bank->clip_statistics : styles.front()->statistics;
   s->prior_mean = prior.mean.cast<double>();
   const Eigen::MatrixXd colour = prior.colour.cast<double>();
   s->prior_second = colour * colour + s->prior_mean.transpose() * s->prior_mean;

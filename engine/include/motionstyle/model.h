@@ -49,4 +49,9 @@ absl::StatusOr<Model> LoadModel(const std::string& path);
 // $MOTIONSTYLE_MODEL when set, otherwise the bundled models/default.safetensors.
 std::string DefaultModelPath();
 
+// The neutral walk streams whiten with until their own statistics take over
+// (StreamOptions::neutral_prior): $MOTIONSTYLE_NEUTRAL_PRIOR when set, otherwise the bundled
+// examples/dataset-2_walk_normal_001.bvh, installed beside the model as neutral_walk.bvh.
+std::string DefaultNeutralPriorPath();
+
 }  // namespace motionstyle

@@ -6,7 +6,7 @@
 // How it differs from the offline Stylize (stylizer.h), and why:
 // - Source statistics. The offline converter whitens with the whole clip's statistics, which
 //   a stream does not have yet. A stream starts from a prior (the statistics of a clip the
-//   caller registered beforehand, or else the first style's) and moves to its own running
+//   caller registered beforehand, else of a neutral walk, else the first style's) and moves to its own running
 //   estimate: mean and covariance are the prior counted as `prior_frames` frames plus every
 //   frame seen so far, re-decomposed once per patch. With the source's own clip as the prior
 //   and the same frames, the result is close to the offline one (see tests/stream_stylizer_test.cc).
@@ -47,8 +47,15 @@ struct StreamOptions {
   double smoothing_frames = 1.0;           // Gaussian sigma; its reach counts in the lookahead
   double max_warp_seconds = 2.0;           // cap on |output time - source time|
   // Source statistics prior: a bank whose statistics stand for the source until the
-  // stream's own estimate takes over (nullptr: the first style's), and its weight in frames.
+  // stream's own estimate takes over (nullptr: `neutral_prior`'s), and its weight in frames.
+  // Its cadence is taken as the source's too.
   const StyleBank* source_prior = nullptr;
+  // Without a source prior: a bank of motion in general (a normal walk, not the source) whose
+  // clip statistics stand in for the source's, weighted as prior_frames; its cadence is not
+  // used. nullptr: the first style's statistics (with its mirror), which whiten the source as
+  // if it already moved like the style and cost much of the style (bench/RESULTS.md, "Style
+  // distance"). The server passes its --neutral-prior clip (DefaultNeutralPriorPath()).
+  const StyleBank* neutral_prior = nullptr;
   double prior_frames = 90;
   double strength = 1;                     // initial strength, [0, 1]
 };
