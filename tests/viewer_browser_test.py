@@ -412,5 +412,34 @@ class RenderHtmlErrorsTest(unittest.TestCase):
         self.assertIn(f"--source '{self.source}': expected one of the clips drawn", error)
 
 
+class RenderHtmlStyleDistanceTest(unittest.TestCase):
+    """`render --html --style-reference` puts evaluate's style distance into the page's report."""
+
+    def test_the_report_carries_the_style_distance(self):
+        data = os.environ.get("MOTIONSTYLE_DATA", "")
+        walks = os.path.join(data, "bandai", "dataset-2")
+        if not os.path.isdir(walks):
+            self.skipTest(f"real motion capture not found at '{data}': set MOTIONSTYLE_DATA to run this test")
+        out = tempfile.mkdtemp(prefix="viewer-distance-")
+        try:
+            source, style = os.path.join(EXAMPLES, SOURCE), os.path.join(EXAMPLES, STYLE)
+            page = os.path.join(out, "viewer.html")
+            run("render", "--html", page, style, source, "--source", source, "--style", style,
+                "--style-reference", os.path.join(walks, "dataset-2_walk_active_00*.bvh"))
+            with open(page) as f:
+                html = f.read()
+            start = html.index('id="viewer-data">') + len('id="viewer-data">')
+            report = json.loads(html[start:html.index("</script>", start)])["report"]
+            distance = report["style_distance"]
+            self.assertIsNotNone(distance)
+            self.assertGreaterEqual(len(distance["reference_files"]), 2)
+            style_d, source_d = distance["clips"]["0"]["normalised"], distance["clips"]["1"]["normalised"]
+            print(f"style distance: style clip {style_d:.2f}, source {source_d:.2f}")
+            self.assertAlmostEqual(source_d, 1.0, places=6)   # the source is the neutral set: 1 by construction
+            self.assertLess(style_d, 0.5)                     # a real walk of the style is near 0
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
+
+
 if __name__ == "__main__":
     unittest.main()

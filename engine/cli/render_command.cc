@@ -125,10 +125,13 @@ std::vector<double> ReadTimeMapOrExit(const std::string& path, const LoadedClip&
 
 // The viewer's quality report (evaluate's measures, quality_report.h) of every clip, and for
 // every clip but the source and style how it compares with them: {"units", "clips" (one
-// per clip), "source", "style" (indices or null), "comparisons"}. Bone-length errors and
-// ratios need the source, cadence moved also the style; they are null without.
+// per clip), "source", "style" (indices or null), "comparisons", "style_distance" (evaluate's
+// StyleDistanceJson keyed by clip index, or null without `style_reference`)}. Bone-length
+// errors and ratios need the source, cadence moved also the style; they are null without.
 nlohmann::json QualityReportJson(const std::vector<LoadedClip>& clips, int source, int style, const Model& model,
-                                 const RigOptions& rig, double contact_threshold) {
+                                 const RigOptions& rig, double contact_threshold,
+                                 const std::vector<std::string>& style_reference,
+                                 const std::vector<std::string>& neutral_reference) {
   std::vector<MeasurableClip> measurable;
   for (const LoadedClip& c : clips) measurable.push_back(MeasurableOrExit(model, c.read, c.path, rig));
   std::vector<QualityReport> reports;
@@ -137,7 +140,21 @@ nlohmann::json QualityReportJson(const std::vector<LoadedClip>& clips, int sourc
                            {"source", source >= 0 ? nlohmann::json(source) : nlohmann::json()},
                            {"style", style >= 0 ? nlohmann::json(style) : nlohmann::json()},
                            {"clips", nlohmann::json::array()},
-                           {"comparisons", nlohmann::json::array()}};
+                           {"comparisons", nlohmann::json::array()},
+                           {"style_distance", nullptr}};
+  if (!style_reference.empty()) {
+    if (source < 0 || style < 0) Fail("--style-reference needs --source and --style: the clips the distance is scaled by");
+    std::vector<std::pair<std::string, const MeasurableClip*>> measured;
+    std::vector<std::string> indices;
+    for (std::size_t i = 0; i < clips.size(); ++i) {
+      measured.emplace_back(clips[i].path, &measurable[i]);
+      indices.push_back(std::to_string(i));
+    }
+    report["style_distance"] = StyleDistanceJson(
+        MeasureStyleDistanceOrExit(model, style_reference, neutral_reference, measured, style, source, rig), indices);
+  } else if (!neutral_reference.empty()) {
+    Fail("--neutral-reference needs --style-reference (the real clips of the style)");
+  }
   for (std::size_t i = 0; i < clips.size(); ++i) {
     reports.push_back(MeasureAgainstSource(model, measurable[i], measurable[source >= 0 ? source : i], contact_threshold));
     nlohmann::json row = QualityJson(reports.back());
@@ -161,6 +178,7 @@ nlohmann::json QualityReportJson(const std::vector<LoadedClip>& clips, int sourc
 struct HtmlArgs {
   std::string path, source, style, model, title;
   std::vector<std::string> time_maps;  // "CLIP=MAP.csv"
+  std::vector<std::string> style_reference, neutral_reference;  // as evaluate's
   bool no_report = false;
   double contact_threshold = 2;
 };
@@ -189,7 +207,8 @@ void WriteViewerOrExit(const std::vector<LoadedClip>& clips, const HtmlArgs& htm
     timed.push_back(clips[out].label + " -> " + clips[source].label);
   }
   if (!html.no_report)
-    page.report = QualityReportJson(clips, source, style, LoadModelOrExit(html.model), rig, html.contact_threshold);
+    page.report = QualityReportJson(clips, source, style, LoadModelOrExit(html.model), rig, html.contact_threshold,
+                                    html.style_reference, html.neutral_reference);
   page.title = html.title.empty() ? "motionstyle: " + absl::StrJoin(labels, ", ") : html.title;
   if (absl::Status s = WriteFileDurably(html.path, RenderViewerHtml(page)); !s.ok()) Fail(std::string(s.message()));
   std::printf("%s: %zu clips in 3D, time maps: %s; %s\n", html.path.c_str(), clips.size(),
@@ -233,7 +252,15 @@ void AddRenderCommand(CLI::App& app) {
       ->capture_default_str();
   cmd->add_option("--model", args->html.model, "HTML report: model file (default: the bundled model)");
   cmd->add_option("--title", args->html.title, "HTML: page title (default: the labels)");
-  for (const char* name : {"--source", "--style", "--time-map", "--no-report", "--contact-threshold", "--model", "--title"})
+  cmd->add_option("--style-reference", args->html.style_reference,
+                  "HTML report: real clips of the target style for the style distance, as evaluate takes them "
+                  "(files, folders, quoted patterns); needs --source and --style")
+      ->expected(1, -1);
+  cmd->add_option("--neutral-reference", args->html.neutral_reference,
+                  "HTML report: unstylised clips that place 1 on the style distance's scale (default: the --source)")
+      ->expected(1, -1);
+  for (const char* name : {"--source", "--style", "--time-map", "--no-report", "--contact-threshold", "--model", "--title",
+                           "--style-reference", "--neutral-reference"})
     cmd->get_option(name)->needs(html);
   AddRigOptions(cmd, &args->rig);
   cmd->callback([args] {
