@@ -268,5 +268,83 @@ TEST(FootContactCleanup, KneesStayHinges) {
   }
 }
 
+// Frames pushed one at a time through a FootCleaner of `lookahead`, as the stream does.
+Clip CleanFrameByFrame(const FeatureLayout& layout, const Clip& clip, const FootCleanupOptions& options,
+                       int lookahead, int* most_held = nullptr) {
+  FootCleaner cleaner(layout, options, lookahead);
+  std::vector<FramePose> out;
+  const int joints = clip.num_joints();
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const std::size_t row = static_cast<std::size_t>(f) * joints;
+    cleaner.Push({{clip.rotations.begin() + row, clip.rotations.begin() + row + joints},
+                  {clip.translations.begin() + row, clip.translations.begin() + row + joints}},
+                 1.0, &out);
+    if (most_held) *most_held = std::max(*most_held, f + 1 - static_cast<int>(out.size()));
+  }
+  cleaner.Finish(&out);
+  EXPECT_EQ(static_cast<int>(out.size()), clip.num_frames);
+  Clip result = clip;
+  for (int f = 0; f < clip.num_frames && f < static_cast<int>(out.size()); ++f)
+    for (int j = 0; j < joints; ++j) result.rotation(f, j) = out[f].rotations[j];
+  return result;
+}
+
+// The streamed clean-up is the offline one when it sees the whole clip, and close to it when
+// each frame waits only for a few more: frame for frame within its lookahead, never holding
+// more, and the same sliding left.
+TEST(FootCleaner, FrameByFrameMatchesTheWholeClip) {
+  const FeatureLayout layout = SyntheticLayout();
+  const Clip sliding = SlidingWalk();
+  for (const FootCleanupOptions& options : {FootCleanupOptions(), [] {
+         FootCleanupOptions o;
+         o.strength = 1;
+         o.contact_threshold = 3;
+         o.smoothing_frames = 1;
+         return o;
+       }()}) {
+    const Clip offline = CleanUpFootContacts(layout, sliding, options);
+    const Clip whole = CleanFrameByFrame(layout, sliding, options, FootCleaner::kWholeClip);
+    double worst = 0;
+    for (std::size_t i = 0; i < offline.rotations.size(); ++i)
+      worst = std::max(worst, (offline.rotations[i].coeffs() - whole.rotations[i].coeffs()).cwiseAbs().maxCoeff());
+    EXPECT_EQ(worst, 0.0);  // the same code on the same frames
+    for (int lookahead : {FootCleaner::MinLookahead(options), 16, 60}) {
+      int held = 0;
+      const Clip streamed = CleanFrameByFrame(layout, sliding, options, lookahead, &held);
+      const double distance = MeanJointPositionError(layout, offline, streamed);
+      std::printf("smoothing %.0f, lookahead %d: held at most %d frames, %.3f cm from the whole-clip clean-up, "
+                  "skating %.1f against %.1f cm/s (uncleaned %.1f)\n", options.smoothing_frames, lookahead, held,
+                  distance, FootSkating(layout, streamed), FootSkating(layout, offline), FootSkating(layout, sliding));
+      EXPECT_LE(held, std::max(lookahead, FootCleaner::MinLookahead(options)));
+      EXPECT_LE(distance, 1.0);
+      EXPECT_LE(FootSkating(layout, streamed), 1.1 * FootSkating(layout, offline) + 1);
+      EXPECT_LE(MaxBoneLengthError(streamed, sliding), 1e-4);
+    }
+  }
+}
+
+// What a stream holds stays bounded however long it runs.
+TEST(FootCleaner, MemoryStaysBounded) {
+  const FeatureLayout layout = SyntheticLayout();
+  const Clip walk = SlidingWalk();
+  FootCleaner cleaner(layout, FootCleanupOptions(), 8);
+  std::vector<FramePose> out;
+  std::size_t after_first = 0, most = 0;
+  const int joints = walk.num_joints();
+  for (int lap = 0; lap < 20; ++lap) {
+    for (int f = 0; f < walk.num_frames; ++f) {
+      const std::size_t row = static_cast<std::size_t>(f) * joints;
+      cleaner.Push({{walk.rotations.begin() + row, walk.rotations.begin() + row + joints},
+                    {walk.translations.begin() + row, walk.translations.begin() + row + joints}},
+                   1.0, &out);
+      most = std::max(most, cleaner.MemoryBytes());
+    }
+    out.clear();
+    if (lap == 1) after_first = most;
+  }
+  std::printf("foot cleaner memory: %zu bytes after 2 laps, %zu after 20\n", after_first, most);
+  EXPECT_LE(most, after_first + 1024);
+}
+
 }  // namespace
 }  // namespace motionstyle

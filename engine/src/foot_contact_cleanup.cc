@@ -1,7 +1,9 @@
 #include "motionstyle/foot_contact_cleanup.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <deque>
 
 #include "motionstyle/gait.h"
 
@@ -101,75 +103,237 @@ void SolveHinge(const Leg& leg, const Vec3& target, const std::vector<Quat>& wor
   *hip_local = (*hip_local * (hip_world.conjugate() * swing * hip_world)).normalized();
 }
 
+// One contact of one foot: frames [start, end), `end` growing while it is open (its last
+// known frame is in contact). The anchor is fixed when the contact is first needed.
+struct Contact {
+  long start = 0, end = 0;
+  bool open = true;
+  bool anchored = false;
+  Vec3 anchor = Vec3::Zero();
+};
+
 }  // namespace
+
+struct FootCleaner::State {
+  const FeatureLayout* layout = nullptr;
+  FootCleanupOptions options;
+  int lookahead = kWholeClip;
+  FootJoints feet;
+  Leg legs[2];
+  std::vector<int> foot_chain;  // the feet and their ancestors: the FK needed to place them
+  long pushed = 0, emitted = 0, flagged = 0;
+  std::deque<FramePose> pending;  // frames [emitted, pushed)
+  // Frames [kept, pushed): their weights and the feet's input positions (kept trails emitted
+  // by the correction's smoothing reach).
+  long kept = 0;
+  std::deque<double> weight;
+  std::deque<std::array<Vec3, 2>> foot_position;
+  // Frames [height_begin, pushed): the feet's heights, for the floor.
+  long height_begin = 0;
+  std::deque<double> height[2];
+  std::deque<Contact> contacts[2];  // by start; dropped once no frame to come can need them
+  std::vector<Quat> world_rotation;  // FK scratch, a value per joint
+  std::vector<Vec3> world_position;
+  std::vector<double> sorted;
+};
+
+namespace {
+
+// Reads the contacts of every frame pushed since the last call, against each foot's floor
+// over the heights held now (FootContacts's rule, on these frames).
+void ReadContacts(FootCleaner::State& s) {
+  if (s.flagged == s.pushed) return;
+  for (int side = 0; side < 2; ++side) {
+    const std::deque<double>& height = s.height[side];
+    s.sorted.assign(height.begin(), height.end());
+    const auto nth = s.sorted.begin() + static_cast<long>(0.02 * (s.sorted.size() - 1));
+    std::nth_element(s.sorted.begin(), nth, s.sorted.end());
+    const double floor = *nth;
+    std::deque<Contact>& contacts = s.contacts[side];
+    for (long k = s.flagged; k < s.pushed; ++k) {
+      const bool down = height[k - s.height_begin] <= floor + s.options.contact_threshold;
+      const bool extends = !contacts.empty() && contacts.back().open;
+      if (down && extends) contacts.back().end = k + 1;
+      else if (down) contacts.push_back({k, k + 1});
+      else if (extends) contacts.back().open = false;
+    }
+  }
+  s.flagged = s.pushed;
+}
+
+// Frames of the correction's smoothing on either side of a frame.
+int ShiftReach(const FootCleanupOptions& o) {
+  return o.smoothing_frames > 0 ? static_cast<int>(std::ceil(2 * o.smoothing_frames)) : 0;
+}
+
+// The horizontal correction frame `f` (kept: its foot position and weight are held) gets on
+// `side`, before smoothing. Inside a contact the pull is `strength`; it fades in over the
+// `ramp_frames` before the contact and out over those after, so the leg eases onto and off its
+// anchor; where two contacts' fades meet, the stronger pull wins.
+Vec3 ShiftAt(FootCleaner::State& s, long f, int side) {
+  const FootCleanupOptions& o = s.options;
+  Vec3 shift = Vec3::Zero();
+  double best = 0;
+  for (Contact& c : s.contacts[side]) {
+    if (c.start - o.ramp_frames > f) break;
+    if (f >= c.end + o.ramp_frames || c.end - c.start < o.min_contact_frames) continue;
+    if (!c.anchored) {
+      c.anchor = s.foot_position[(c.start + c.end) / 2 - s.kept][side];
+      c.anchored = true;
+    }
+    const long outside = f < c.start ? c.start - f : f >= c.end ? f - c.end + 1 : 0;
+    const double w = o.strength * (1.0 - outside / (o.ramp_frames + 1.0)) * s.weight[f - s.kept];
+    if (w <= best) continue;
+    Vec3 d = c.anchor - s.foot_position[f - s.kept][side];
+    d.y() = 0;
+    // Capped rather than cut off, so the pull stays continuous as the distance grows.
+    if (d.norm() > o.max_correction) d *= o.max_correction / d.norm();
+    shift = w * d;
+    best = w;
+  }
+  return shift;
+}
+
+// Cleans and hands out the oldest frame held.
+void EmitOne(FootCleaner::State& s, std::vector<FramePose>* out) {
+  const FootCleanupOptions& o = s.options;
+  const FeatureLayout& layout = *s.layout;
+  const long g = s.emitted;
+  const int reach = ShiftReach(o);
+  FramePose pose = std::move(s.pending.front());
+  Vec3 shift[2] = {Vec3::Zero(), Vec3::Zero()};
+  for (int side = 0; side < 2; ++side) {
+    if (s.legs[side].hip < 0) continue;
+    if (reach == 0) {
+      shift[side] = ShiftAt(s, g, side);
+      continue;
+    }
+    // Gaussian over the frames held on either side (the first and last frames have fewer).
+    double total = 0;
+    for (long f = std::max(s.kept, g - reach); f <= std::min(s.pushed - 1, g + reach); ++f) {
+      const double k = static_cast<double>(f - g), w = std::exp(-0.5 * k * k / (o.smoothing_frames * o.smoothing_frames));
+      shift[side] += w * ShiftAt(s, f, side);
+      total += w;
+    }
+    shift[side] /= total;
+  }
+  for (int side = 0; side < 2; ++side) {
+    const Vec3& d = shift[side];
+    const Leg& leg = s.legs[side];
+    if (d.squaredNorm() < 1e-12) continue;
+    Quat* rotation = pose.rotations.data();
+    ForwardKinematics(layout.skeleton, rotation, pose.translations.data(), s.world_rotation.data(),
+                      s.world_position.data());
+    const Quat ankle_world = s.world_rotation[leg.ankle];
+    const double heading = HeadingOf(layout, s.world_rotation[layout.trajectory_joint]);
+    const Vec3 forward(std::sin(heading), 0, std::cos(heading));
+    const Vec3 target = s.world_position[leg.ankle] + d;
+    if (leg.hinge.squaredNorm() > 0)
+      SolveHinge(leg, target, s.world_rotation, s.world_position, &rotation[leg.hip], &rotation[leg.knee]);
+    else
+      SolveTwoBone(leg, target, forward, s.world_rotation, s.world_position, &rotation[leg.hip], &rotation[leg.knee]);
+    // Keep the ankle's world orientation, so the foot below it moves rigidly with the ankle.
+    ForwardKinematics(layout.skeleton, rotation, pose.translations.data(), s.world_rotation.data(),
+                      s.world_position.data());
+    rotation[leg.ankle] = (s.world_rotation[leg.knee].conjugate() * ankle_world).normalized();
+  }
+  out->push_back(std::move(pose));
+  s.pending.pop_front();
+  ++s.emitted;
+  for (; s.kept < s.emitted - reach; ++s.kept) {
+    s.weight.pop_front();
+    s.foot_position.pop_front();
+  }
+  for (auto& contacts : s.contacts)
+    while (!contacts.empty() && !contacts.front().open && contacts.front().end + o.ramp_frames <= s.kept)
+      contacts.pop_front();
+  for (; s.height_begin < s.emitted - FootCleaner::kFloorHistoryFrames; ++s.height_begin)
+    for (auto& height : s.height) height.pop_front();
+}
+
+}  // namespace
+
+int FootCleaner::MinLookahead(const FootCleanupOptions& options) {
+  return std::max(0, options.ramp_frames) + std::max(1, options.min_contact_frames) + ShiftReach(options);
+}
+
+FootCleaner::FootCleaner(const FeatureLayout& layout, const FootCleanupOptions& options, int lookahead)
+    : state_(std::make_unique<State>()) {
+  State& s = *state_;
+  s.layout = &layout;
+  s.options = options;
+  s.lookahead = lookahead == kWholeClip ? kWholeClip : std::max(lookahead, MinLookahead(options));
+  s.feet = FindFeet(layout);
+  if (s.feet.ok()) {
+    s.legs[0] = FindLeg(layout, s.feet.left);
+    s.legs[1] = FindLeg(layout, s.feet.right);
+    s.foot_chain = WithAncestors(layout.skeleton, {s.feet.left, s.feet.right});
+  }
+  s.world_rotation.resize(layout.skeleton.num_joints());
+  s.world_position.resize(layout.skeleton.num_joints());
+}
+
+FootCleaner::~FootCleaner() = default;
+FootCleaner::FootCleaner(FootCleaner&&) noexcept = default;
+FootCleaner& FootCleaner::operator=(FootCleaner&&) noexcept = default;
+
+void FootCleaner::Push(FramePose pose, double weight, std::vector<FramePose>* out) {
+  State& s = *state_;
+  if (!s.feet.ok()) {  // nothing to clean: no reason to wait
+    out->push_back(std::move(pose));
+    ++s.pushed;
+    ++s.emitted;
+    return;
+  }
+  ForwardKinematics(s.layout->skeleton, s.foot_chain, pose.rotations.data(), pose.translations.data(),
+                    s.world_rotation.data(), s.world_position.data());
+  const std::array<Vec3, 2> feet = {s.world_position[s.feet.left], s.world_position[s.feet.right]};
+  for (int side = 0; side < 2; ++side) s.height[side].push_back(feet[side].dot(kUp));
+  s.foot_position.push_back(feet);
+  s.pending.push_back(std::move(pose));
+  s.weight.push_back(weight);
+  ++s.pushed;
+  if (s.lookahead == kWholeClip) return;
+  while (s.pushed - s.emitted > s.lookahead) {
+    ReadContacts(s);
+    EmitOne(s, out);
+  }
+}
+
+void FootCleaner::Finish(std::vector<FramePose>* out) {
+  State& s = *state_;
+  ReadContacts(s);
+  for (auto& contacts : s.contacts)
+    if (!contacts.empty()) contacts.back().open = false;
+  while (!s.pending.empty()) EmitOne(s, out);
+}
+
+int FootCleaner::lookahead() const { return state_->lookahead; }
+
+std::size_t FootCleaner::MemoryBytes() const {
+  const State& s = *state_;
+  const std::size_t joints = s.layout->skeleton.num_joints();
+  return sizeof(State) + s.pending.size() * (joints * (sizeof(Quat) + sizeof(Vec3)) + sizeof(double) + 2 * sizeof(Vec3)) +
+         (s.height[0].size() + s.height[1].size() + s.sorted.capacity()) * sizeof(double) +
+         (s.contacts[0].size() + s.contacts[1].size()) * sizeof(Contact) + joints * (sizeof(Quat) + sizeof(Vec3));
+}
 
 Clip CleanUpFootContacts(const FeatureLayout& layout, const Clip& clip, const FootCleanupOptions& options,
                          const std::vector<double>& weight) {
-  const FootJoints feet = FindFeet(layout);
-  if (!feet.ok() || clip.num_frames == 0) return clip;
-  const Leg legs[2] = {FindLeg(layout, feet.left), FindLeg(layout, feet.right)};
-  const std::vector<bool> contact = FootContacts(layout, clip, options.contact_threshold);
-  const std::vector<Vec3> world = WorldPositions(clip);
-  const int joints = clip.num_joints(), frames = clip.num_frames;
-  auto position = [&](int f, int j) { return world[static_cast<std::size_t>(f) * joints + j]; };
-
-  // Per frame and side: the horizontal correction the foot should get, and its weight.
-  // Inside a contact the pull is `strength`; it fades in over the `ramp_frames` before the
-  // contact and out over those after, so the leg eases onto and off its anchor.
-  std::vector<Vec3> shift(2 * static_cast<std::size_t>(frames), Vec3::Zero());
-  std::vector<double> shift_weight(2 * static_cast<std::size_t>(frames), 0.0);
-  for (int side = 0; side < 2; ++side) {
-    if (legs[side].hip < 0) continue;
-    for (int f = 0; f < frames;) {
-      if (!contact[2 * static_cast<std::size_t>(f) + side]) { ++f; continue; }
-      int end = f;
-      while (end < frames && contact[2 * static_cast<std::size_t>(end) + side]) ++end;
-      if (end - f >= options.min_contact_frames) {
-        const Vec3 anchor = position((f + end) / 2, legs[side].contact);
-        const int first = std::max(0, f - options.ramp_frames), last = std::min(frames, end + options.ramp_frames);
-        for (int g = first; g < last; ++g) {
-          const int outside = g < f ? f - g : g >= end ? g - end + 1 : 0;
-          double w = options.strength * (1.0 - outside / (options.ramp_frames + 1.0));
-          if (!weight.empty()) w *= weight[g];
-          const std::size_t k = 2 * static_cast<std::size_t>(g) + side;
-          if (w <= shift_weight[k]) continue;  // a neighbouring contact pulls harder here
-          Vec3 d = anchor - position(g, legs[side].contact);
-          d.y() = 0;
-          // Capped rather than cut off, so the pull stays continuous as the distance grows.
-          if (d.norm() > options.max_correction) d *= options.max_correction / d.norm();
-          shift[k] = w * d;
-          shift_weight[k] = w;
-        }
-      }
-      f = end;
-    }
+  if (!FindFeet(layout).ok() || clip.num_frames == 0) return clip;
+  const int joints = clip.num_joints();
+  FootCleaner cleaner(layout, options, FootCleaner::kWholeClip);
+  std::vector<FramePose> poses;
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const std::size_t row = static_cast<std::size_t>(f) * joints;
+    FramePose pose{{clip.rotations.begin() + row, clip.rotations.begin() + row + joints},
+                   {clip.translations.begin() + row, clip.translations.begin() + row + joints}};
+    cleaner.Push(std::move(pose), weight.empty() ? 1.0 : weight[f], &poses);
   }
-
+  cleaner.Finish(&poses);
   Clip out = clip;
-  std::vector<Quat> world_rotation(joints);
-  std::vector<Vec3> world_position(joints);
-  for (int f = 0; f < frames; ++f) {
-    for (int side = 0; side < 2; ++side) {
-      const Vec3& d = shift[2 * static_cast<std::size_t>(f) + side];
-      const Leg& leg = legs[side];
-      if (d.squaredNorm() < 1e-12) continue;
-      ForwardKinematics(out.skeleton, &out.rotation(f, 0), &out.translation(f, 0), world_rotation.data(),
-                        world_position.data());
-      const Quat ankle_world = world_rotation[leg.ankle];
-      const double heading = HeadingOf(layout, world_rotation[layout.trajectory_joint]);
-      const Vec3 forward(std::sin(heading), 0, std::cos(heading));
-      if (leg.hinge.squaredNorm() > 0)
-        SolveHinge(leg, world_position[leg.ankle] + d, world_rotation, world_position, &out.rotation(f, leg.hip),
-                   &out.rotation(f, leg.knee));
-      else
-        SolveTwoBone(leg, world_position[leg.ankle] + d, forward, world_rotation, world_position,
-                     &out.rotation(f, leg.hip), &out.rotation(f, leg.knee));
-      // Keep the ankle's world orientation, so the foot below it moves rigidly with the ankle.
-      ForwardKinematics(out.skeleton, &out.rotation(f, 0), &out.translation(f, 0), world_rotation.data(),
-                        world_position.data());
-      out.rotation(f, leg.ankle) = (world_rotation[leg.knee].conjugate() * ankle_world).normalized();
-    }
-  }
+  for (int f = 0; f < clip.num_frames; ++f)
+    std::copy(poses[f].rotations.begin(), poses[f].rotations.end(), out.rotations.begin() + static_cast<std::size_t>(f) * joints);
   return out;
 }
 

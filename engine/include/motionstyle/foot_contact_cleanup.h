@@ -9,6 +9,7 @@
 // (identity references) bends the knee in the plane of the leg and the walking direction.
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include "motionstyle/clip.h"
@@ -27,13 +28,62 @@ struct FootCleanupOptions {
   // the floor would otherwise have the leg yanked back toward an anchor it left long ago.
   double max_correction = 10.0;
   int ramp_frames = 3;             // frames before and after a contact over which the pull fades
+  // Gaussian smoothing of the correction over time (standard deviation in frames; 0 = off):
+  // softens the pull's onset where a foot lands far from its anchor.
+  double smoothing_frames = 0;
 };
 
 // `clip` with its feet (gait.h FindFeet) pinned during contacts. Clips on the layout's
 // skeleton (names; any proportions). `weight`, when not empty, scales the pull per frame
 // (one value per frame: the converter passes its strength, so strength 0 is left alone). A
 // skeleton without two-bone legs below the trajectory joint is returned unchanged.
+// This is FootCleaner (below) run over the whole clip: every contact is seen whole.
 Clip CleanUpFootContacts(const FeatureLayout& layout, const Clip& clip, const FootCleanupOptions& options,
                          const std::vector<double>& weight = {});
+
+// One frame's pose on the layout's skeleton: local rotations and translations, a value per joint.
+struct FramePose {
+  std::vector<Quat> rotations;
+  std::vector<Vec3> translations;
+};
+
+// The same clean-up for frames that arrive one at a time (the stream converter's output).
+// A frame is final once `lookahead` later frames have arrived (or at Finish); the contacts
+// are read then, from the frames held:
+// - a foot's floor is the 2nd-percentile height of the frames held: those not yet final and
+//   up to `kFloorHistoryFrames` final ones before them (offline: the whole clip);
+// - a contact's anchor is where the foot stood at the middle of the part of the contact that
+//   is known when the contact is first needed (the first frame of its fade-in becomes final).
+//   A contact shorter than `lookahead - ramp_frames` is seen whole, and its anchor is the
+//   offline one; a longer one is anchored nearer its start.
+// With kWholeClip nothing is final before Finish, and the result is CleanUpFootContacts's.
+// Memory is bounded by the lookahead and the floor history, whatever the stream's length.
+class FootCleaner {
+ public:
+  static constexpr int kWholeClip = -1;
+  static constexpr int kFloorHistoryFrames = 300;
+  // The smallest lookahead accepted: a contact must be known for min_contact_frames before
+  // its fade-in starts (smaller values are raised to it).
+  static int MinLookahead(const FootCleanupOptions& options);
+
+  FootCleaner(const FeatureLayout& layout, const FootCleanupOptions& options, int lookahead);
+  ~FootCleaner();
+  FootCleaner(FootCleaner&&) noexcept;
+  FootCleaner& operator=(FootCleaner&&) noexcept;
+
+  // Appends the next frame (`weight` scales its pull, as in CleanUpFootContacts) and appends
+  // to *out every frame now final, in order: one out per frame in, `lookahead` behind.
+  void Push(FramePose pose, double weight, std::vector<FramePose>* out);
+  // Every frame still held.
+  void Finish(std::vector<FramePose>* out);
+
+  int lookahead() const;  // kWholeClip or at least MinLookahead
+  std::size_t MemoryBytes() const;
+
+  struct State;  // defined in foot_contact_cleanup.cc only
+
+ private:
+  std::unique_ptr<State> state_;
+};
 
 }  // namespace motionstyle
