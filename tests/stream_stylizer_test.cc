@@ -55,27 +55,31 @@ TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
   const Clip source = testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh");
   const StyleBank style = *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
   const StyleBank source_bank = *BuildStyleBank(model, source);
-  for (bool content : {false, true}) {
+  for (bool content : {false, true})
+  for (bool feet : {false, true}) {
     StylizeOptions offline_options;
-    offline_options.clean_up_feet = false;
+    offline_options.clean_up_feet = feet;
+    offline_options.feet = StreamFootCleanupOptions();  // the same clean-up on both paths
     offline_options.keep_content = content;
     const StylizedClip offline = *Stylize(model, source, {{&style, Curve::Constant(1)}}, offline_options);
     for (int chunk : {1, 8}) {
       StreamOptions options;
       options.keep_content = content;
+      options.clean_up_feet = feet;
       options.source_prior = &source_bank;
       options.prior_frames = 1e9;  // the registered source's statistics throughout
       options.max_warp_seconds = 100;
       auto stream = *StreamStylizer::Create(model, {&style}, {1.0}, options);
       const Streamed streamed = StreamClip(*stream, source, chunk);
       const double error = MeanJointPositionError(model.layout, offline.clip, streamed.clip);
-      std::printf("content term %s, %d-frame messages: %d frames streamed, %d offline; mean joint distance to the "
-                  "offline result %.3f cm; worst wait %d frames (lookahead %d)\n", content ? "on" : "off", chunk,
+      std::printf("content term %s, foot clean-up %s, %d-frame messages: %d frames streamed, %d offline; mean joint distance to the "
+                  "offline result %.3f cm; worst wait %d frames (lookahead %d)\n", content ? "on" : "off", feet ? "on" : "off", chunk,
                   streamed.clip.num_frames, offline.clip.num_frames, error, streamed.worst_wait, stream->Lookahead());
       EXPECT_EQ(streamed.clip.num_frames, offline.clip.num_frames);
       // Same statistics, cadence and choices: what differs is the shorter smoothing reach and,
-      // with the content term, its trailing rather than centred average.
-      EXPECT_LE(error, content ? 3.0 : 0.5);
+      // with the content term, its trailing rather than centred average; with the foot
+      // clean-up, its floor and anchors read within the stream's lookahead.
+      EXPECT_LE(error, content ? 3.0 : feet ? 1.0 : 0.5);
       // Frames arrive `chunk` at a time, so an output frame can wait for the rest of its message.
       EXPECT_LE(streamed.worst_wait, stream->Lookahead() + chunk - 1);
     }
@@ -125,6 +129,9 @@ TEST(StreamStylizerRealData, LowLatencyQualityCost) {
               low.skating / n);
   std::printf("  jerk: real %.0f, default %.0f, low latency %.0f cm/s^3\n", real.jerk / n, normal.jerk / n, low.jerk / n);
   EXPECT_LT(normal.cadence_gap / source_gap, 0.5);
+  // Issue 10's bars for the default stream, foot clean-up on (without it: 71 cm/s, 4.1x).
+  EXPECT_LE(normal.skating, 1.5 * real.skating);
+  EXPECT_LE(normal.jerk, 1.5 * real.jerk);
 }
 
 // Synthetic walks on the project's own small model: these run everywhere.
@@ -143,19 +150,27 @@ TEST_F(SyntheticStream, LookaheadsMeetTheirBoundsAndAreHonoured) {
   StreamOptions low;
   low.low_latency = true;
   const Model real = *LoadModel(DefaultModelPath());  // the bundled model's kernel and rate
-  EXPECT_LE(StreamStylizer::Lookahead(real, StreamOptions()), 48);
-  EXPECT_LE(StreamStylizer::Lookahead(real, low), 15);
+  EXPECT_LE(StreamStylizer::Lookahead(real, StreamOptions()), 58);
+  EXPECT_LE(StreamStylizer::Lookahead(real, low), 23);
+  // The foot clean-up's share (8 and 6 output frames).
+  StreamOptions no_feet, low_no_feet = low;
+  no_feet.clean_up_feet = low_no_feet.clean_up_feet = false;
+  EXPECT_LE(StreamStylizer::Lookahead(real, no_feet), 48);
+  EXPECT_LE(StreamStylizer::Lookahead(real, low_no_feet), 15);
   // A cached 16-frame bank serves low-latency streams too (they re-cut it to 8 frames).
   const StyleBank bank = *BuildStyleBank(model, Walk(2.2));
-  for (bool low_latency : {false, true}) {
-    StreamOptions options;
-    options.low_latency = low_latency;
-    auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
-    const Streamed out = StreamClip(*stream, Walk(1.6), 1);
-    std::printf("low latency %d: worst wait %d frames, lookahead %d\n", low_latency, out.worst_wait, stream->Lookahead());
-    EXPECT_LE(out.worst_wait, stream->Lookahead());
-    EXPECT_GT(out.clip.num_frames, 200);
-  }
+  for (bool low_latency : {false, true})
+    for (bool feet : {true, false}) {
+      StreamOptions options;
+      options.low_latency = low_latency;
+      options.clean_up_feet = feet;
+      auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
+      const Streamed out = StreamClip(*stream, Walk(1.6), 1);
+      std::printf("low latency %d, foot clean-up %d: worst wait %d frames, lookahead %d\n", low_latency, feet,
+                  out.worst_wait, stream->Lookahead());
+      EXPECT_LE(out.worst_wait, stream->Lookahead());
+      EXPECT_GT(out.clip.num_frames, 200);
+    }
 }
 
 TEST_F(SyntheticStream, MessageSizeDoesNotChangeTheResult) {

@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "motionstyle/elastic_patch_matcher.h"
 #include "motionstyle/features.h"
+#include "motionstyle/foot_contact_cleanup.h"
 #include "motionstyle/gait.h"
 #include "motionstyle/latent_statistics.h"
 #include "motionstyle/mirror.h"
@@ -63,6 +64,19 @@ int WindowReach(int longest, int L) { return static_cast<int>(std::ceil((L - 1.0
 // since every frame of reach is a frame of lookahead; none in low-latency mode.
 int SmoothingReach(const StreamOptions& o) {
   return o.low_latency || o.smoothing_frames <= 0 ? 0 : static_cast<int>(std::ceil(o.smoothing_frames));
+}
+
+// The foot clean-up's options: low latency smooths no correction (it would wait for it).
+FootCleanupOptions FeetOptions(const StreamOptions& o) {
+  FootCleanupOptions feet = o.feet;
+  if (o.low_latency) feet.smoothing_frames = 0;
+  return feet;
+}
+
+// Output frames the foot clean-up holds each frame for (foot_contact_cleanup.h FootCleaner).
+int FootLookahead(const StreamOptions& o) {
+  const int least = FootCleaner::MinLookahead(FeetOptions(o));
+  return o.low_latency ? least : std::max(least, o.foot_lookahead_frames);
 }
 
 std::vector<int> TrackLengths(const StreamOptions& o, int L, double fps) {
@@ -172,8 +186,15 @@ struct StreamStylizer::State {
   Window<Eigen::RowVectorXf> mixed;  // mixed latent rows
   Window<double> mixed_source, mixed_height, mixed_strength;
   Window<Eigen::RowVectorXf> decoded;  // decoded (normalised back) pose rows
-  long emitted = 0;
+  long emitted = 0;                  // output frames made (into the foot clean-up, if on)
   long frames_in = 0;
+
+  // Output side: the foot clean-up holds made frames for its lookahead; their source times
+  // wait beside them (one out per frame in, in order).
+  std::unique_ptr<FootCleaner> feet;
+  std::deque<double> held_source_time;
+  std::vector<FramePose> cleaned;    // scratch
+  long handed_out = 0;
 
   int ell_max() const {
     int m = 0;
@@ -657,8 +678,22 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
     }
     const Vec3 p(ValueAt(s.x, source), s.mixed_height[t], ValueAt(s.z, source));
     frame.translations[tj] = p - offset;
-    out->push_back(std::move(frame));
+    if (!s.feet) {
+      out->push_back(std::move(frame));
+      ++s.handed_out;
+      continue;
+    }
+    s.held_source_time.push_back(frame.source_time);
+    s.feet->Push({std::move(frame.rotations), std::move(frame.translations)}, s.mixed_strength[t], &s.cleaned);
   }
+  if (!s.feet) return;
+  if (s.finished) s.feet->Finish(&s.cleaned);
+  for (FramePose& pose : s.cleaned) {
+    out->push_back({std::move(pose.rotations), std::move(pose.translations), s.held_source_time.front()});
+    s.held_source_time.pop_front();
+    ++s.handed_out;
+  }
+  s.cleaned.clear();
 }
 
 // Drops what no future output can need.
@@ -778,6 +813,8 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   const Eigen::MatrixXd colour = prior.colour.cast<double>();
   s->prior_second = colour * colour + s->prior_mean.transpose() * s->prior_mean;
   s->strength = {options.strength, options.strength, 0, 0};
+  if (options.clean_up_feet)
+    s->feet = std::make_unique<FootCleaner>(model.layout, FeetOptions(options), FootLookahead(options));
   s->recent = RestClip(model.layout.skeleton, 0, s->fps);
   for (std::size_t i = 0; i < styles.size(); ++i) {
     Track t;
@@ -869,6 +906,7 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
   const int encoder = options.low_latency ? std::min(kLowLatencyReach, pad) : pad;
   const int decoder = encoder;
   const int smoothing = SmoothingReach(options);
+  const int foot = options.clean_up_feet ? FootLookahead(options) : 0;
   double worst = 0;
   for (int length : lengths) {
     const double rate = static_cast<double>(length) / L;
@@ -882,7 +920,8 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
     for (int o = 0; o < L; ++o) {
       const double shown = o * rate;
       // One more output frame: the mixer places an output frame once the track's next one is final.
-      worst = std::max(worst, needed(o + decoder + smoothing + 1) - shown);
+      // And the foot clean-up holds it until `foot` later output frames are made.
+      worst = std::max(worst, needed(o + decoder + smoothing + 1 + foot) - shown);
     }
   }
   return static_cast<int>(std::ceil(worst));
@@ -896,6 +935,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   bytes += (s.latent.size() + s.latent_trailing_sum.size() + s.mixed.size()) * latent_row;
   bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
+  if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)
     bytes += sizeof(Track) + (t.latent.size() + t.coloured.size()) * latent_row +
              (t.height.size() + t.source_frame.size()) * sizeof(double) +
@@ -904,6 +944,6 @@ std::size_t StreamStylizer::MemoryBytes() const {
 }
 
 long StreamStylizer::frames_in() const { return state_->frames_in; }
-long StreamStylizer::frames_out() const { return state_->emitted; }
+long StreamStylizer::frames_out() const { return state_->handed_out; }
 
 }  // namespace motionstyle

@@ -12,7 +12,8 @@
 //   and the same frames, the result is close to the offline one (see tests/stream_stylizer_test.cc).
 // - The content term uses a trailing (causal) moving average instead of a centred one, and
 //   the symmetric mean is the running mean of the stream and of its mirror.
-// - The foot clean-up needs whole contacts and is not applied to streams.
+// - The foot clean-up reads contacts within a lookahead of its own (`foot_lookahead_frames`
+//   of output): a contact longer than that is anchored nearer its start than offline.
 // - Elastic timing changes the output's duration; in an endless stream that drift would grow
 //   without bound, so the accumulated warp (output time - source time) is capped at
 //   `max_warp_seconds`: candidates that would pass it are not considered.
@@ -36,6 +37,18 @@
 
 namespace motionstyle {
 
+// The stream's foot clean-up: feet within 3 cm of their floor are pinned fully (strength 1),
+// by up to 30 cm, the correction smoothed over a frame (sigma) so a foot landing far from its
+// anchor is not snapped onto it.
+inline FootCleanupOptions StreamFootCleanupOptions() {
+  FootCleanupOptions o;
+  o.contact_threshold = 3;
+  o.strength = 1;
+  o.max_correction = 30;
+  o.smoothing_frames = 1;
+  return o;
+}
+
 struct StreamOptions {
   bool elastic = true;
   bool low_latency = false;
@@ -58,6 +71,16 @@ struct StreamOptions {
   const StyleBank* neutral_prior = nullptr;
   double prior_frames = 90;
   double strength = 1;                     // initial strength, [0, 1]
+  // Foot-contact clean-up of the output, weighted by the strength (foot_contact_cleanup.h
+  // FootCleaner, the offline clean-up's code): each output frame waits for
+  // `foot_lookahead_frames` later ones (at least FootCleaner::MinLookahead), and the contacts
+  // are read within them. The stream pulls harder than offline's defaults
+  // (StreamFootCleanupOptions): its output slides more before the clean-up (71 against 45
+  // cm/s on real pairs, bench/RESULTS.md). Low-latency mode turns the correction's smoothing
+  // off and waits the least the clean-up accepts (6 frames).
+  bool clean_up_feet = true;
+  FootCleanupOptions feet = StreamFootCleanupOptions();
+  int foot_lookahead_frames = 8;
 };
 
 // One output frame: the pose on the model's skeleton (local rotations and translations,
