@@ -434,6 +434,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   StreamOptions options;
   options.elastic = !config.rigid();
   options.low_latency = config.low_latency();
+  options.clean_up_feet = !config.no_foot_cleanup();
   if (config.max_warp_seconds() < 0 || !std::isfinite(config.max_warp_seconds()))
     return Invalid("max_warp_seconds must be >= 0 (0: the default of 2 s)");
   if (config.max_warp_seconds() > 0) options.max_warp_seconds = config.max_warp_seconds();

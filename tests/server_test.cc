@@ -31,6 +31,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/metrics.h"
+#include "motionstyle/stream_stylizer.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "server_fixture.h"
@@ -175,9 +176,12 @@ TEST_F(ServerTest, GetModelInfoDescribesSkeletonLayoutAndLookahead) {
               ::testing::ElementsAre("Xposition", "Yposition", "Zposition", "Zrotation", "Xrotation", "Yrotation"));
   EXPECT_THAT(info.skeleton().joints(2).channels(), ::testing::ElementsAre("Zrotation", "Xrotation", "Yrotation"));
   EXPECT_EQ(info.channels_per_frame(), 2 * 6 + 20 * 3);
-  EXPECT_GT(info.lookahead_frames(), 0);
-  EXPECT_LE(info.lookahead_frames(), 48);
-  EXPECT_LE(info.low_latency_lookahead_frames(), 15);
+  StreamOptions low;
+  low.low_latency = true;
+  EXPECT_EQ(info.lookahead_frames(), StreamStylizer::Lookahead(TheModel(), StreamOptions()));
+  EXPECT_EQ(info.low_latency_lookahead_frames(), StreamStylizer::Lookahead(TheModel(), low));
+  EXPECT_LE(info.lookahead_frames(), 58);
+  EXPECT_LE(info.low_latency_lookahead_frames(), 23);
   EXPECT_EQ(info.limits().max_concurrent_streams(), 64);
   EXPECT_EQ(info.limits().min_style_frames(), 16);
   EXPECT_FALSE(info.provenance().empty());
@@ -958,6 +962,33 @@ TEST(ServerRealDataTest, StreamedIsCloseToOfflineOnRealWalks) {
   ASSERT_NE(server, nullptr);
   const double error = StreamedVsOffline(*server->Stub(), OnDefaultLayout(*source_clip), OnDefaultLayout(*style_clip));
   EXPECT_TRUE(std::isfinite(error));
+}
+
+// A stream's feet are cleaned by default, as offline, and left alone when the config says
+// so (an engine with its own foot IK), with the clean-up's share of the lookahead saved.
+TEST(ServerRealDataTest, FeetAreCleanedUnlessTheConfigSaysNot) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
+  const Clip source = OnDefaultLayout(testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh"));
+  const Clip style_clip = OnDefaultLayout(testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
+  auto server = TestServer::Start();
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  v1::StylizeConfig config = ConfigFor(MustRegister(*stub, style_clip)), raw_config = config;
+  raw_config.set_no_foot_cleanup(true);
+  const StreamResult cleaned = RunStream(*stub, config, source, 8), raw = RunStream(*stub, raw_config, source, 8);
+  ASSERT_TRUE(cleaned.status.ok() && raw.status.ok()) << cleaned.status.error_message() << raw.status.error_message();
+  StreamOptions no_feet;
+  no_feet.clean_up_feet = false;
+  EXPECT_EQ(cleaned.lookahead, StreamStylizer::Lookahead(TheModel(), StreamOptions()));
+  EXPECT_EQ(raw.lookahead, StreamStylizer::Lookahead(TheModel(), no_feet));
+  EXPECT_EQ(cleaned.frames.size(), raw.frames.size());
+  const double skating = FootSkating(TheModel().layout, OutputClip(cleaned.frames)),
+               raw_skating = FootSkating(TheModel().layout, OutputClip(raw.frames)),
+               real = FootSkating(TheModel().layout, source);
+  std::printf("foot skating: real %.1f, streamed %.1f, streamed without the clean-up %.1f cm/s; lookahead %d and %d "
+              "frames\n", real, skating, raw_skating, cleaned.lookahead, raw.lookahead);
+  EXPECT_LT(skating, 0.6 * raw_skating);
 }
 
 }  // namespace

@@ -33,7 +33,7 @@ struct StylizeArgs {
   std::vector<std::string> styles;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0";
   std::optional<double> strength;
-  bool realtime = false, rigid = false, low_latency = false;
+  bool realtime = false, rigid = false, low_latency = false, no_feet = false;
   std::string map;
   ms::RigOptions rig;
 };
@@ -64,6 +64,7 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--strength", a->strength, "style strength in [0, 1] (default 1)")->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--rigid", a->rigid, "no elastic stretching (keeps the source's timing)");
   cmd->add_flag("--low-latency", a->low_latency, "the server's low-latency mode (smaller lookahead)");
+  cmd->add_flag("--no-clean-feet", a->no_feet, "no foot-contact clean-up on the server (smaller lookahead, feet slide)");
   cmd->add_option("--max-warp", a->max_warp, "cap on accumulated elastic drift, e.g. 2s (0: server default)");
   AddRigOptions(cmd, &a->map, &a->rig);
 }
@@ -77,6 +78,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.strength = a.strength;
   options.rigid = a.rigid;
   options.low_latency = a.low_latency;
+  options.clean_up_feet = !a.no_feet;
   options.realtime = a.realtime;
   auto rig = ReadRigOptions(a.map, a.rig);
   if (!rig.ok()) return Fail(rig.status());
@@ -159,7 +161,7 @@ int main(int argc, char** argv) {
                                   "and JSON.\nThe input is --in, or else the first --styles file.");
   int streams = 1, fpm = 8;
   double duration = 10, ramp = 1;
-  bool realtime = false, rigid = false, low_latency = false;
+  bool realtime = false, rigid = false, low_latency = false, no_feet = false;
   std::string style_list, load_in, json_file;
   load->add_option("--streams", streams, "concurrent streams")->capture_default_str()->check(CLI::PositiveNumber);
   load->add_option("--duration", duration, "seconds")->capture_default_str()->check(CLI::PositiveNumber);
@@ -176,6 +178,7 @@ int main(int argc, char** argv) {
   load->add_option("--json", json_file, "also write the JSON report to FILE");
   load->add_flag("--rigid", rigid, "no elastic stretching");
   load->add_flag("--low-latency", low_latency, "the server's low-latency mode");
+  load->add_flag("--no-clean-feet", no_feet, "no foot-contact clean-up on the server");
 
   CLI11_PARSE(app, argc, argv);
 
@@ -319,6 +322,7 @@ int main(int argc, char** argv) {
     }
     lt.config.set_rigid(rigid);
     lt.config.set_low_latency(low_latency);
+    lt.config.set_no_foot_cleanup(no_feet);
     if (!ms::SameChannelLayout(model->skeleton(), clip)) *lt.config.mutable_input_skeleton() = ms::SkeletonProtoFromBvh(clip);
     ms::cli::LoadTestReport report = ms::cli::RunLoadTest(client, clip, fps, lt);
     nlohmann::json j = ms::cli::ReportToJson(report);

@@ -111,6 +111,7 @@ struct StylizeClipOptions {
   std::optional<double> strength;    // unset: the server's default (1)
   bool rigid = false;
   bool low_latency = false;
+  bool clean_up_feet = true;         // false: the server leaves the feet alone (no_foot_cleanup)
   double max_warp_seconds = 0;       // 0: the server's default
   // Optional transition to another style (id or file) starting at `transition_at` seconds
   // of the input, ramped over `transition_over` seconds.
