@@ -8,5 +8,8 @@ foreach(source ${bench_sources})
 endforeach()
 # Figures that are measured, not timed (a plain program, no Google Benchmark): how much of
 # the style the offline and the streamed converter keep, by the style distance (style_distance.h).
-add_executable(style_quality ${CMAKE_CURRENT_SOURCE_DIR}/style_quality.cc)
-target_link_libraries(style_quality PRIVATE motionstyle_engine)
+# It reads turns with the tests' pose-only turn classifier, so it is built with the tests.
+if(TARGET motionstyle_test_support)
+  add_executable(style_quality ${CMAKE_CURRENT_SOURCE_DIR}/style_quality.cc)
+  target_link_libraries(style_quality PRIVATE motionstyle_engine motionstyle_test_support)
+endif()

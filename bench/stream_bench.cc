@@ -1,5 +1,6 @@
 // Streaming converter throughput on one core: frames per second through a StreamStylizer,
-// for messages of 1 and 8 frames, default and low-latency options. The server runs one such
+// for messages of 1 and 8 frames, default and low-latency options, with the foot clean-up
+// (the default) and without (StylizeConfig.no_foot_cleanup), for its cost in one run. The server runs one such
 // stream per client on its own thread, so this is the per-core ceiling of the service.
 //
 //   MOTIONSTYLE_DATA=../shared/data stream_bench --benchmark_min_time=1
@@ -42,7 +43,7 @@ Clip Slice(const Clip& clip, int from, int count) {
   return out;
 }
 
-// Arguments: frames per message, low latency (0/1).
+// Arguments: frames per message, low latency (0/1), foot clean-up (0/1).
 void BM_Stream(benchmark::State& state) {
   omp_set_num_threads(1);
   Eigen::setNbThreads(1);
@@ -57,6 +58,7 @@ void BM_Stream(benchmark::State& state) {
   for (int f = 0; f < source.num_frames; f += chunk) messages.push_back(Slice(source, f, chunk));
   StreamOptions options;
   options.low_latency = low_latency;
+  options.clean_up_feet = state.range(2) != 0;
   auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
   std::vector<StreamFrame> out;
   long frames = 0;
@@ -70,7 +72,7 @@ void BM_Stream(benchmark::State& state) {
   state.SetItemsProcessed(frames);
   state.counters["stream_bytes"] = static_cast<double>(stream->MemoryBytes());
 }
-BENCHMARK(BM_Stream)->Args({1, 0})->Args({8, 0})->Args({1, 1})->Args({8, 1});
+BENCHMARK(BM_Stream)->ArgsProduct({{1, 8}, {0, 1}, {1, 0}});
 
 }  // namespace
 }  // namespace motionstyle

@@ -1,21 +1,27 @@
-// How much of the style each path keeps (issue 10, part 5): real pairs stylised offline (the
-// engine's Stylize, as `motionstyle stylize` does, foot clean-up on) and through the
-// streaming converter (StreamStylizer in 8-frame messages, as the server runs it: default
-// options with the server's default neutral prior, with another normal walk as that prior,
-// with the first style's statistics as the prior (no neutral prior), and with the source
-// itself as the statistics prior, the service's source_statistics_style_id), judged by the converter-independent style distance
-// (style_distance.h) to real walks of the target style. Also the normal sources themselves
-// (1 by construction, on average) and real walks of each style held out of every reference
-// (should be about 0).
+// Issue 10's table: the same real pairs through every path, side by side. Offline (the
+// engine's Stylize, as `motionstyle stylize` does) and through the streaming converter
+// (StreamStylizer in 8-frame messages, as the server runs it: default options with the
+// server's default neutral prior; low latency; each without the foot clean-up; with another
+// normal walk as the neutral prior; with the first style's statistics as the prior (no neutral
+// prior); with the source itself as the statistics prior, the service's
+// source_statistics_style_id). Judged by the converter-independent style distance
+// (style_distance.h) to real walks of the target style, and by the cadence gap left, foot
+// skating and jerk against real walks, and whether turning walks still read as turns. Also
+// the normal sources themselves (1 by construction, on average) and real walks of each style
+// held out of every reference (should be about 0).
 //
 //   MOTIONSTYLE_DATA=/work/shared/data build/bench/style_quality [--sources 10] [--styles-per 2] [--held-out 3]
+//       [--components 12] [--window 1] [--foot-strength 0.7] [--foot-threshold 2] [--foot-smoothing 0]
+//       [--foot-lookahead 6]
 //
 // Data: dataset-2 straight walks. Per style (active, elderly, exhausted, feminine, masculine,
 // youthful): the first `--styles-per` takes are style clips, the last `--held-out` are never
 // in a reference; the rest are the reference (minus the style clip of each pair). Sources:
 // the first `--sources` normal walks, also the neutral set. Takes whose id is a multiple of 5
 // are never read. "Recognised": the style whose reference gives the lowest normalised
-// distance is the target.
+// distance is the target. Turns: as stylizer_real_data_test's TurnsSurviveAStraightStyle.
+// The --foot-* flags set both paths' foot clean-up (foot_contact_cleanup.h) and the stream's
+// wait for it.
 
 #include <algorithm>
 #include <chrono>
@@ -23,6 +29,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <string>
 #include <vector>
@@ -30,9 +37,12 @@
 #include <Eigen/Core>
 #include <omp.h>
 
+#include "motionstyle/gait.h"
+#include "motionstyle/metrics.h"
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/style_distance.h"
 #include "motionstyle/stylizer.h"
+#include "turn_classifier.h"
 
 namespace motionstyle {
 namespace {
@@ -57,13 +67,14 @@ int TakeId(const std::string& path) {
   return std::atoi(stem.substr(stem.rfind('_') + 1).c_str());
 }
 
-// dataset-2 straight walks of `style`, sorted by name, without take ids that are multiples of 5.
-std::vector<std::string> Walks(const std::string& dir, const std::string& style) {
+// dataset-2 takes of `content` ("walk", "walk-turn-left", ...) and `style`, sorted by name,
+// without take ids that are multiples of 5.
+std::vector<std::string> Takes(const std::string& dir, const std::string& content, const std::string& style) {
   std::vector<std::string> files;
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = e.path().filename().string();
-    if (name.rfind("dataset-2_walk_" + style + "_", 0) == 0 && e.path().extension() == ".bvh" &&
+    if (name.rfind("dataset-2_" + content + "_" + style + "_", 0) == 0 && e.path().extension() == ".bvh" &&
         TakeId(name) % 5 != 0)
       files.push_back(e.path().string());
   }
@@ -75,12 +86,8 @@ Clip Read(const std::string& path) {
   return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path);
 }
 
-// `source` through a stream of `style` with these priors (StreamOptions), 8-frame messages.
-Clip StreamThrough(const Model& model, const StyleBank& style, const StyleBank* source_prior,
-                   const StyleBank* neutral_prior, const Clip& source) {
-  StreamOptions options;
-  options.source_prior = source_prior;
-  options.neutral_prior = neutral_prior;
+// `source` through a stream of `style` with these options, in 8-frame messages.
+Clip StreamThrough(const Model& model, const StyleBank& style, const StreamOptions& options, const Clip& source) {
   auto stream = OrDie(StreamStylizer::Create(model, {&style}, {1.0}, options), "stream");
   std::vector<StreamFrame> frames;
   for (int f = 0; f < source.num_frames; f += 8)
@@ -101,6 +108,22 @@ struct Judged {
   int target = -1;
   double distance = 0;  // to the target's reference
   bool recognised = false;
+};
+
+// The other figures of a path (issue 10's table), summed over its pairs.
+struct Figures {
+  double cadence_gap = 0, source_gap = 0;  // |output - style| and |source - style| cadences
+  double skating = 0, jerk = 0;
+  int clips = 0, turns = 0, turns_kept = 0;
+  void Add(const FeatureLayout& layout, const Clip& out, double source_cadence, double style_cadence) {
+    if (source_cadence > 0 && style_cadence > 0) {
+      cadence_gap += std::abs(Cadence(layout, out) - style_cadence);
+      source_gap += std::abs(source_cadence - style_cadence);
+    }
+    skating += FootSkating(layout, out);
+    jerk += MeanJointJerk(layout, out);
+    ++clips;
+  }
 };
 
 struct Tally {
@@ -134,6 +157,8 @@ int main(int argc, char** argv) {
   using namespace motionstyle;
   int num_sources = 10, styles_per = 2, held_out = 3;
   StyleDistanceOptions options;
+  FootCleanupOptions feet;  // both paths'
+  int foot_lookahead = StreamOptions().foot_lookahead_frames;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const char* value = argv[i + 1];
@@ -142,6 +167,10 @@ int main(int argc, char** argv) {
     else if (flag == "--held-out") held_out = std::atoi(value);
     else if (flag == "--components") options.components = std::atoi(value);
     else if (flag == "--window") options.window_seconds = std::atof(value);
+    else if (flag == "--foot-strength") feet.strength = std::atof(value);
+    else if (flag == "--foot-threshold") feet.contact_threshold = std::atof(value);
+    else if (flag == "--foot-smoothing") feet.smoothing_frames = std::atof(value);
+    else if (flag == "--foot-lookahead") foot_lookahead = std::atoi(value);
     else Die("unknown flag " + flag);
   }
   omp_set_num_threads(1);
@@ -152,7 +181,7 @@ int main(int argc, char** argv) {
   const Model model = OrDie(LoadModel(DefaultModelPath()), "default model");
   const FeatureLayout& layout = model.layout;
 
-  const std::vector<std::string> normal_files = Walks(dir, "normal");
+  const std::vector<std::string> normal_files = Takes(dir, "walk", "normal");
   if (static_cast<int>(normal_files.size()) < num_sources)
     Die("fewer than " + std::to_string(num_sources) + " normal walks under " + dir + ": set MOTIONSTYLE_DATA");
   std::vector<Clip> sources;
@@ -169,7 +198,7 @@ int main(int argc, char** argv) {
   };
   std::vector<StyleSet> sets(kNumStyles);
   for (int s = 0; s < kNumStyles; ++s) {
-    const std::vector<std::string> files = Walks(dir, kStyles[s]);
+    const std::vector<std::string> files = Takes(dir, "walk", kStyles[s]);
     if (static_cast<int>(files.size()) < styles_per + held_out + 2) Die(std::string("too few walks of ") + kStyles[s]);
     StyleSet& set = sets[s];
     for (std::size_t i = 0; i < files.size(); ++i) {
@@ -210,7 +239,6 @@ int main(int argc, char** argv) {
     return j;
   };
 
-  Tally offline, streamed, other_neutral, style_prior, registered, source_rows, held_out_rows;
   std::vector<StyleBank> source_banks;
   for (const Clip& c : sources) source_banks.push_back(OrDie(BuildStyleBank(model, c), "source bank"));
   // The server's default neutral prior (the bundled normal walk 001, which is also the first
@@ -219,29 +247,119 @@ int main(int argc, char** argv) {
   const StyleBank neutral_walk = OrDie(BuildStyleBank(model, Read(neutral_path)), neutral_path);
   if (static_cast<int>(normal_files.size()) <= num_sources) Die("no normal walk beyond the sources");
   const StyleBank other = OrDie(BuildStyleBank(model, Read(normal_files[num_sources])), normal_files[num_sources]);
+
+  // The paths, each a source and a style bank in, a clip out. `source_bank` is the source's
+  // own bank (for the registered-source path), null for sources that have none.
+  struct Path {
+    const char* name;
+    std::function<Clip(const StyleBank& style, const Clip& source, const StyleBank* source_bank)> run;
+    bool needs_source_bank = false;  // not run on the turning walks, which have none
+    Tally tally;
+    Figures figures;
+  };
+  auto stream = [&](auto configure) {
+    return [&, configure](const StyleBank& style, const Clip& source, const StyleBank* source_bank) {
+      StreamOptions o;
+      o.neutral_prior = &neutral_walk;  // the server's default
+      o.feet = feet;
+      o.foot_lookahead_frames = foot_lookahead;
+      configure(o, source_bank);
+      return StreamThrough(model, style, o, source);
+    };
+  };
+  std::vector<Path> paths;
+  auto add = [&paths](const char* name, auto run, bool needs_source_bank = false) {
+    Path path;
+    path.name = name;
+    path.run = run;
+    path.needs_source_bank = needs_source_bank;
+    paths.push_back(std::move(path));
+  };
+  add("offline Stylize (motionstyle stylize)", [&](const StyleBank& style, const Clip& source, const StyleBank*) {
+    StylizeOptions o;
+    o.feet = feet;
+    return OrDie(Stylize(model, source, {{&style, Curve::Constant(1)}}, o), "stylize").clip;
+  });
+  add("stream, default (the server's default config)", stream([](StreamOptions&, const StyleBank*) {}));
+  add("stream, low latency", stream([](StreamOptions& o, const StyleBank*) { o.low_latency = true; }));
+  add("stream, no foot clean-up", stream([](StreamOptions& o, const StyleBank*) { o.clean_up_feet = false; }));
+  add("stream, low latency, no foot clean-up", stream([](StreamOptions& o, const StyleBank*) {
+        o.low_latency = true;
+        o.clean_up_feet = false;
+      }));
+  add("stream, another normal walk as neutral prior",
+      stream([&](StreamOptions& o, const StyleBank*) { o.neutral_prior = &other; }));
+  add("stream, the first style's statistics (before)",
+      stream([](StreamOptions& o, const StyleBank*) { o.neutral_prior = nullptr; }));
+  add("stream, the source as statistics prior", stream([](StreamOptions& o, const StyleBank* own) {
+        o.source_prior = own;
+        o.neutral_prior = nullptr;
+      }), true);
+  Tally source_rows, held_out_rows;
+  Figures real, real_sources;  // every straight walk read; the sources alone
+  for (const Clip& c : sources) {
+    real.Add(layout, c, 0, 0);
+    real_sources.Add(layout, c, 0, 0);
+  }
+  for (const StyleSet& set : sets)
+    for (const auto* clips : {&set.style_clips, &set.reference_clips, &set.held_out_clips})
+      for (const Clip& c : *clips) real.Add(layout, c, 0, 0);
   double stylize_s = 0, measure_s = 0;
   for (int s = 0; s < kNumStyles; ++s)
     for (int k = 0; k < styles_per; ++k) {
       const StyleBank bank = OrDie(BuildStyleBank(model, sets[s].style_clips[k]), sets[s].style_files[k]);
       const StyleReference& reference = sets[s].without[k];
+      const double style_cadence = Cadence(layout, sets[s].style_clips[k]);
       for (int i = 0; i < num_sources; ++i) {
-        const auto t0 = std::chrono::steady_clock::now();
-        const Clip off = OrDie(Stylize(model, sources[i], {{&bank, Curve::Constant(1)}}, StylizeOptions()), "stylize").clip;
-        const Clip stream = StreamThrough(model, bank, nullptr, &neutral_walk, sources[i]);
-        const Clip stream_other = StreamThrough(model, bank, nullptr, &other, sources[i]);
-        const Clip stream_style = StreamThrough(model, bank, nullptr, nullptr, sources[i]);
-        const Clip reg = StreamThrough(model, bank, &source_banks[i], nullptr, sources[i]);
-        const auto t1 = std::chrono::steady_clock::now();
-        offline.Add(judge(off, s, reference));
-        streamed.Add(judge(stream, s, reference));
-        other_neutral.Add(judge(stream_other, s, reference));
-        style_prior.Add(judge(stream_style, s, reference));
-        registered.Add(judge(reg, s, reference));
+        const double source_cadence = Cadence(layout, sources[i]);
+        for (Path& path : paths) {
+          const auto t0 = std::chrono::steady_clock::now();
+          const Clip out = path.run(bank, sources[i], &source_banks[i]);
+          const auto t1 = std::chrono::steady_clock::now();
+          path.tally.Add(judge(out, s, reference));
+          path.figures.Add(layout, out, source_cadence, style_cadence);
+          stylize_s += std::chrono::duration<double>(t1 - t0).count();
+          measure_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+        }
         source_rows.Add(judge(sources[i], s, reference));
-        stylize_s += std::chrono::duration<double>(t1 - t0).count();
-        measure_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
       }
     }
+
+  // Turns still turns, as stylizer_real_data_test's TurnsSurviveAStraightStyle reads them: a
+  // pose-only classifier fitted on the even-numbered turning and straight walks of every
+  // style, judged on the odd-numbered turning walks (root turn > 0.8 rad), each stylised with
+  // another style's straight walk.
+  const char* const kTurnStyles[] = {"active", "elderly", "exhausted", "feminine", "masculine", "normal", "youthful"};
+  std::vector<Clip> fit_turns, fit_straight, test_turns, straight_styles;
+  for (const char* style : kTurnStyles) {
+    for (const char* content : {"walk-turn-left", "walk-turn-right"}) {
+      const std::vector<std::string> files = Takes(dir, content, style);
+      for (std::size_t i = 0; i < files.size() && i < 12; ++i) (i % 2 == 0 ? fit_turns : test_turns).push_back(Read(files[i]));
+    }
+    const std::vector<std::string> walks = Takes(dir, "walk", style);
+    for (std::size_t i = 0; i < walks.size() && i < 12; i += 2) fit_straight.push_back(Read(walks[i]));
+    straight_styles.push_back(Read(walks[1]));
+  }
+  std::vector<const Clip*> turn_fit, straight_fit;
+  for (const Clip& c : fit_turns) turn_fit.push_back(&c);
+  for (const Clip& c : fit_straight) straight_fit.push_back(&c);
+  const auto classifier = testing::TurnClassifier::Fit(model, turn_fit, straight_fit);
+  std::vector<StyleBank> straight_banks;
+  for (const Clip& c : straight_styles) straight_banks.push_back(OrDie(BuildStyleBank(model, c), "straight style"));
+  int turning_sources = 0, real_turns_read = 0;
+  for (std::size_t i = 0; i < test_turns.size(); ++i) {
+    const double turn = testing::TurnClassifier::RootTurn(model, test_turns[i]);
+    if (std::abs(turn) < 0.8) continue;
+    const int truth = turn > 0 ? 1 : -1;
+    ++turning_sources;
+    real_turns_read += classifier.Direction(test_turns[i]) == truth;
+    const StyleBank& bank = straight_banks[(i / 2 + 1) % straight_banks.size()];
+    for (Path& path : paths) {
+      if (path.needs_source_bank) continue;
+      path.figures.turns_kept += classifier.Direction(path.run(bank, test_turns[i], nullptr)) == truth;
+      ++path.figures.turns;
+    }
+  }
   for (int s = 0; s < kNumStyles; ++s)
     for (const Clip& c : sets[s].held_out_clips) held_out_rows.Add(judge(c, s, sets[s].full));
   // Normal walks that are not sources (so not in the neutral set), against every style.
@@ -260,14 +378,10 @@ int main(int argc, char** argv) {
               num_sources);
   std::printf("%-44s %8s %8s %12s  (for normal walks: chance, 17 %%)\n", "clips", "mean", "median", "recognised");
   auto row = [](const char* name, const Tally& t) {
-    std::printf("%-44s %8.2f %8.2f %7.0f %% (%d of %d)\n", name, t.Mean(), t.Median(),
+    std::printf("%-44s %8.3f %8.3f %7.0f %% (%d of %d)\n", name, t.Mean(), t.Median(),
                 100.0 * t.recognised / t.distances.size(), t.recognised, static_cast<int>(t.distances.size()));
   };
-  row("offline Stylize (motionstyle stylize)", offline);
-  row("stream, default (bundled neutral walk prior)", streamed);
-  row("stream, another normal walk as neutral prior", other_neutral);
-  row("stream, the first style's statistics (before)", style_prior);
-  row("stream, the source as statistics prior", registered);
+  for (const Path& path : paths) row(path.name, path.tally);
   row("normal sources themselves", source_rows);
   row("other normal walks (not in the neutral set)", normal_rows);
   row("held-out real walks of the style", held_out_rows);
@@ -280,8 +394,24 @@ int main(int argc, char** argv) {
                     t.per_style_recognised[s], t.per_style_count[s]);
       return std::string(text);
     };
-    std::printf("%-10s %s | %s | %s | %s\n", kStyles[s], cell(offline).c_str(), cell(streamed).c_str(),
-                cell(registered).c_str(), cell(held_out_rows).c_str());
+    std::printf("%-10s %s | %s | %s | %s\n", kStyles[s], cell(paths[0].tally).c_str(), cell(paths[1].tally).c_str(),
+                cell(paths.back().tally).c_str(), cell(held_out_rows).c_str());
+  }
+  std::printf("\nthe same pairs' other figures (x real: against all %d real straight walks read; cadence: the gap "
+              "left of the source's to the style's; turns: %d turning walks, of which real %d%% read as turns):\n",
+              real.clips, turning_sources, 100 * real_turns_read / std::max(1, turning_sources));
+  std::printf("%-44s %10s %22s %22s %10s\n", "clips", "cadence", "skating (cm/s)", "jerk (cm/s^3)", "turns");
+  std::printf("%-44s %10s %12.1f %9s %12.0f %9s\n", "real straight walks, all read", "", real.skating / real.clips, "",
+              real.jerk / real.clips, "");
+  std::printf("%-44s %10s %12.1f %9s %12.0f %9s\n", "real: the normal sources alone", "",
+              real_sources.skating / real_sources.clips, "", real_sources.jerk / real_sources.clips, "");
+  for (const Path& p : paths) {
+    const Figures& f = p.figures;
+    char turns[32] = "";
+    if (f.turns) std::snprintf(turns, sizeof turns, "%.0f %%", 100.0 * f.turns_kept / f.turns);
+    std::printf("%-44s %10.2f %12.1f %8.2fx %12.0f %8.2fx %10s\n", p.name, f.cadence_gap / f.source_gap,
+                f.skating / f.clips, (f.skating / f.clips) / (real.skating / real.clips), f.jerk / f.clips,
+                (f.jerk / f.clips) / (real.jerk / real.clips), turns);
   }
   std::printf("\nreal walks of each style measured against the others (leave-one-out), raw Frechet distance "
               "median; normal sources' mean:\n");

@@ -59,7 +59,7 @@ TEST(FootContactCleanup, RemovesMostOfTheSlidingAtFullStrength) {
   const Clip cleaned = CleanUpFootContacts(layout, sliding, full);
   const Clip half = CleanUpFootContacts(layout, sliding, default_pull);
   const double before = FootSkating(layout, sliding), after = FootSkating(layout, cleaned);
-  std::printf("foot skating (cm/s): walk %.1f, with the drift %.1f, cleaned at strength 1 %.1f, at the default 0.5 %.1f\n",
+  std::printf("foot skating (cm/s): walk %.1f, with the drift %.1f, cleaned at strength 1 %.1f, at the default 0.7 %.1f\n",
               FootSkating(layout, walk), before, after, FootSkating(layout, half));
   ASSERT_GT(before, 5);
   EXPECT_LE(after, 0.25 * before);

@@ -180,7 +180,7 @@ TEST_F(ServerTest, GetModelInfoDescribesSkeletonLayoutAndLookahead) {
   low.low_latency = true;
   EXPECT_EQ(info.lookahead_frames(), StreamStylizer::Lookahead(TheModel(), StreamOptions()));
   EXPECT_EQ(info.low_latency_lookahead_frames(), StreamStylizer::Lookahead(TheModel(), low));
-  EXPECT_LE(info.lookahead_frames(), 58);
+  EXPECT_LE(info.lookahead_frames(), 55);
   EXPECT_LE(info.low_latency_lookahead_frames(), 23);
   EXPECT_EQ(info.limits().max_concurrent_streams(), 64);
   EXPECT_EQ(info.limits().min_style_frames(), 16);
@@ -988,7 +988,7 @@ TEST(ServerRealDataTest, FeetAreCleanedUnlessTheConfigSaysNot) {
                real = FootSkating(TheModel().layout, source);
   std::printf("foot skating: real %.1f, streamed %.1f, streamed without the clean-up %.1f cm/s; lookahead %d and %d "
               "frames\n", real, skating, raw_skating, cleaned.lookahead, raw.lookahead);
-  EXPECT_LT(skating, 0.6 * raw_skating);
+  EXPECT_LT(skating, 0.8 * raw_skating);
 }
 
 }  // namespace

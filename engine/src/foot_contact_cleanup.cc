@@ -128,13 +128,14 @@ struct FootCleaner::State {
   long kept = 0;
   std::deque<double> weight;
   std::deque<std::array<Vec3, 2>> foot_position;
-  // Frames [height_begin, pushed): the feet's heights, for the floor.
+  // Frames [height_begin, pushed): the feet's heights, for the floor, in order and sorted (so
+  // the percentile costs no sort per frame).
   long height_begin = 0;
   std::deque<double> height[2];
+  std::vector<double> sorted_height[2];
   std::deque<Contact> contacts[2];  // by start; dropped once no frame to come can need them
   std::vector<Quat> world_rotation;  // FK scratch, a value per joint
   std::vector<Vec3> world_position;
-  std::vector<double> sorted;
 };
 
 namespace {
@@ -145,10 +146,8 @@ void ReadContacts(FootCleaner::State& s) {
   if (s.flagged == s.pushed) return;
   for (int side = 0; side < 2; ++side) {
     const std::deque<double>& height = s.height[side];
-    s.sorted.assign(height.begin(), height.end());
-    const auto nth = s.sorted.begin() + static_cast<long>(0.02 * (s.sorted.size() - 1));
-    std::nth_element(s.sorted.begin(), nth, s.sorted.end());
-    const double floor = *nth;
+    const std::vector<double>& sorted = s.sorted_height[side];
+    const double floor = sorted[static_cast<std::size_t>(0.02 * (sorted.size() - 1))];
     std::deque<Contact>& contacts = s.contacts[side];
     for (long k = s.flagged; k < s.pushed; ++k) {
       const bool down = height[k - s.height_begin] <= floor + s.options.contact_threshold;
@@ -248,7 +247,11 @@ void EmitOne(FootCleaner::State& s, std::vector<FramePose>* out) {
     while (!contacts.empty() && !contacts.front().open && contacts.front().end + o.ramp_frames <= s.kept)
       contacts.pop_front();
   for (; s.height_begin < s.emitted - FootCleaner::kFloorHistoryFrames; ++s.height_begin)
-    for (auto& height : s.height) height.pop_front();
+    for (int side = 0; side < 2; ++side) {
+      std::vector<double>& sorted = s.sorted_height[side];
+      sorted.erase(std::lower_bound(sorted.begin(), sorted.end(), s.height[side].front()));
+      s.height[side].pop_front();
+    }
 }
 
 }  // namespace
@@ -288,7 +291,12 @@ void FootCleaner::Push(FramePose pose, double weight, std::vector<FramePose>* ou
   ForwardKinematics(s.layout->skeleton, s.foot_chain, pose.rotations.data(), pose.translations.data(),
                     s.world_rotation.data(), s.world_position.data());
   const std::array<Vec3, 2> feet = {s.world_position[s.feet.left], s.world_position[s.feet.right]};
-  for (int side = 0; side < 2; ++side) s.height[side].push_back(feet[side].dot(kUp));
+  for (int side = 0; side < 2; ++side) {
+    const double h = feet[side].dot(kUp);
+    s.height[side].push_back(h);
+    std::vector<double>& sorted = s.sorted_height[side];
+    sorted.insert(std::upper_bound(sorted.begin(), sorted.end(), h), h);
+  }
   s.foot_position.push_back(feet);
   s.pending.push_back(std::move(pose));
   s.weight.push_back(weight);
@@ -314,7 +322,7 @@ std::size_t FootCleaner::MemoryBytes() const {
   const State& s = *state_;
   const std::size_t joints = s.layout->skeleton.num_joints();
   return sizeof(State) + s.pending.size() * (joints * (sizeof(Quat) + sizeof(Vec3)) + sizeof(double) + 2 * sizeof(Vec3)) +
-         (s.height[0].size() + s.height[1].size() + s.sorted.capacity()) * sizeof(double) +
+         2 * (s.height[0].size() + s.height[1].size()) * sizeof(double) +
          (s.contacts[0].size() + s.contacts[1].size()) * sizeof(Contact) + joints * (sizeof(Quat) + sizeof(Vec3));
 }
 

@@ -20,9 +20,11 @@ namespace motionstyle {
 struct FootCleanupOptions {
   double contact_threshold = 2.0;  // height above the foot's floor that counts as contact
   // Pull during a contact: 1 pins the foot; less leaves part of the slide. Full pinning
-  // overshoots (real feet roll and pivot: real walks "skate" about 25 cm/s by this measure),
-  // so the default pulls half way (it lands near real skating; see bench/RESULTS.md).
-  double strength = 0.5;
+  // overshoots (real feet roll and pivot: real walks "skate" about 20 cm/s by this measure)
+  // and costs the smoothness, so the default pulls 70 % of the way: on bench/style_quality's
+  // 120 real pairs offline lands at 1.08x real skating, the stream at 1.46x (0.5 left 1.37x
+  // and 1.69x; the style distance moves by 0.005).
+  double strength = 0.7;
   int min_contact_frames = 3;      // shorter touches are left alone
   // Largest correction (clip units, cm for the bundled data). A foot that glides far along
   // the floor would otherwise have the leg yanked back toward an anchor it left long ago.

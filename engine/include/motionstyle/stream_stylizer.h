@@ -37,18 +37,6 @@
 
 namespace motionstyle {
 
-// The stream's foot clean-up: feet within 3 cm of their floor are pinned fully (strength 1),
-// by up to 30 cm, the correction smoothed over a frame (sigma) so a foot landing far from its
-// anchor is not snapped onto it.
-inline FootCleanupOptions StreamFootCleanupOptions() {
-  FootCleanupOptions o;
-  o.contact_threshold = 3;
-  o.strength = 1;
-  o.max_correction = 30;
-  o.smoothing_frames = 1;
-  return o;
-}
-
 struct StreamOptions {
   bool elastic = true;
   bool low_latency = false;
@@ -71,16 +59,15 @@ struct StreamOptions {
   const StyleBank* neutral_prior = nullptr;
   double prior_frames = 90;
   double strength = 1;                     // initial strength, [0, 1]
-  // Foot-contact clean-up of the output, weighted by the strength (foot_contact_cleanup.h
-  // FootCleaner, the offline clean-up's code): each output frame waits for
-  // `foot_lookahead_frames` later ones (at least FootCleaner::MinLookahead), and the contacts
-  // are read within them. The stream pulls harder than offline's defaults
-  // (StreamFootCleanupOptions): its output slides more before the clean-up (71 against 45
-  // cm/s on real pairs, bench/RESULTS.md). Low-latency mode turns the correction's smoothing
-  // off and waits the least the clean-up accepts (6 frames).
+  // Foot-contact clean-up of the output, weighted by the strength, with the offline
+  // converter's code and options (foot_contact_cleanup.h FootCleaner): each output frame waits
+  // for `foot_lookahead_frames` later ones (at least FootCleaner::MinLookahead, 6 frames with
+  // the default options), and the contacts are read within them. Longer waits anchor long
+  // contacts as offline does but change little (bench/RESULTS.md). Low-latency mode waits
+  // the minimum and smooths no correction.
   bool clean_up_feet = true;
-  FootCleanupOptions feet = StreamFootCleanupOptions();
-  int foot_lookahead_frames = 8;
+  FootCleanupOptions feet;
+  int foot_lookahead_frames = 6;
 };
 
 // One output frame: the pose on the model's skeleton (local rotations and translations,
