@@ -120,7 +120,8 @@ struct FootCleaner::State {
   int lookahead = kWholeClip;
   FootJoints feet;
   Leg legs[2];
-  std::vector<int> foot_chain;  // the feet and their ancestors: the FK needed to place them
+  std::vector<int> foot_chain;     // the feet and their ancestors: the FK needed to place them
+  std::vector<int> leg_chain[2];   // a leg's joints and the trajectory joint, with ancestors
   long pushed = 0, emitted = 0, flagged = 0;
   std::deque<FramePose> pending;  // frames [emitted, pushed)
   // Frames [kept, pushed): their weights and the feet's input positions (kept trails emitted
@@ -221,7 +222,7 @@ void EmitOne(FootCleaner::State& s, std::vector<FramePose>* out) {
     const Leg& leg = s.legs[side];
     if (d.squaredNorm() < 1e-12) continue;
     Quat* rotation = pose.rotations.data();
-    ForwardKinematics(layout.skeleton, rotation, pose.translations.data(), s.world_rotation.data(),
+    ForwardKinematics(layout.skeleton, s.leg_chain[side], rotation, pose.translations.data(), s.world_rotation.data(),
                       s.world_position.data());
     const Quat ankle_world = s.world_rotation[leg.ankle];
     const double heading = HeadingOf(layout, s.world_rotation[layout.trajectory_joint]);
@@ -232,7 +233,7 @@ void EmitOne(FootCleaner::State& s, std::vector<FramePose>* out) {
     else
       SolveTwoBone(leg, target, forward, s.world_rotation, s.world_position, &rotation[leg.hip], &rotation[leg.knee]);
     // Keep the ankle's world orientation, so the foot below it moves rigidly with the ankle.
-    ForwardKinematics(layout.skeleton, rotation, pose.translations.data(), s.world_rotation.data(),
+    ForwardKinematics(layout.skeleton, s.leg_chain[side], rotation, pose.translations.data(), s.world_rotation.data(),
                       s.world_position.data());
     rotation[leg.ankle] = (s.world_rotation[leg.knee].conjugate() * ankle_world).normalized();
   }
@@ -271,6 +272,10 @@ FootCleaner::FootCleaner(const FeatureLayout& layout, const FootCleanupOptions& 
     s.legs[0] = FindLeg(layout, s.feet.left);
     s.legs[1] = FindLeg(layout, s.feet.right);
     s.foot_chain = WithAncestors(layout.skeleton, {s.feet.left, s.feet.right});
+    for (int side = 0; side < 2; ++side) {
+      const Leg& leg = s.legs[side];
+      s.leg_chain[side] = WithAncestors(layout.skeleton, {leg.hip, leg.knee, leg.ankle, layout.trajectory_joint});
+    }
   }
   s.world_rotation.resize(layout.skeleton.num_joints());
   s.world_position.resize(layout.skeleton.num_joints());

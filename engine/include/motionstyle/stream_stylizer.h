@@ -17,7 +17,8 @@
 // - Elastic timing changes the output's duration; in an endless stream that drift would grow
 //   without bound, so the accumulated warp (output time - source time) is capped at
 //   `max_warp_seconds`: candidates that would pass it are not considered.
-// - A low-latency mode trades quality for a lookahead <= 15 frames: 8-frame patches with
+// - A low-latency mode trades quality for a lookahead <= 23 frames (15 without the foot
+//   clean-up; 55 and 48 by default): 8-frame patches with
 //   lengths {6, 8, 10} (banks of other patch lengths are re-cut for the stream, ~0.7 MB per
 //   10 s style), no seam search (each patch cross-fades from the continuation of the
 //   previous match in the style clip instead, which needs no future frames), and the encoder
