@@ -1,5 +1,7 @@
 #include "motionstyle/elastic_patch_matcher.h"
 
+#include "motionstyle/clip.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -139,6 +141,22 @@ std::vector<int> CandidateLengths(int patch_frames, double range, int step) {
   for (int k = -reach; k <= reach; ++k)
     if (patch_frames + k * step >= 1) lengths.push_back(patch_frames + k * step);
   return lengths;
+}
+
+std::vector<int> ConverterLengths(int patch_frames, bool elastic, double stretch_range, double stretch_step_seconds,
+                                  double frame_rate) {
+  if (!elastic) return {patch_frames};
+  return CandidateLengths(patch_frames, stretch_range, FramesIn(stretch_step_seconds, frame_rate));
+}
+
+double TempoTargetLength(int patch_frames, const std::vector<int>& lengths, double style_cadence, double source_cadence) {
+  if (!(style_cadence > 0 && source_cadence > 0) || lengths.empty()) return 0;
+  return std::clamp(patch_frames * style_cadence / source_cadence, static_cast<double>(lengths.front()),
+                    static_cast<double>(lengths.back()));
+}
+
+double SeamWeight(int offset, int patch_frames) {
+  return 1 - std::abs((offset + 0.5) - patch_frames / 2.0) / (patch_frames / 2.0);
 }
 
 RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames, int count) {

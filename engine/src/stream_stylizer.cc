@@ -82,7 +82,7 @@ int FootLookahead(const StreamOptions& o) {
 std::vector<int> TrackLengths(const StreamOptions& o, int L, double fps) {
   if (!o.elastic) return {L};
   if (o.low_latency) return CandidateLengths(L, 0.25, 2);
-  return CandidateLengths(L, o.stretch_range, std::max(1, static_cast<int>(std::lround(o.stretch_step_seconds * fps))));
+  return ConverterLengths(L, true, o.stretch_range, o.stretch_step_seconds, fps);
 }
 
 
@@ -413,9 +413,7 @@ void AdvanceTrack(State& s, Track& track) {
     const bool known = s.options.source_prior != nullptr && s.options.source_prior->cadence > 0;
     if (s.options.elastic && s.options.tempo_weight > 0 && bank.cadence > 0) {
       const double source_cadence = known ? s.options.source_prior->cadence : RecentCadence(s, start + longest + s.encoder_reach);
-      if (source_cadence > 0)
-        target_length = std::clamp(L * bank.cadence / source_cadence, static_cast<double>(track.lengths.front()),
-                                   static_cast<double>(track.lengths.back()));
+      target_length = TempoTargetLength(L, track.lengths, bank.cadence, source_cadence);
     }
     // Without a prior (too little source yet, or no gait) the target follows the choices, so
     // a prior that starts later pulls from where the stream is, not from its start.
@@ -484,7 +482,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
       if (seam >= 0 && seam < track.seams.end()) {
         const int offset = i < L / 2 ? i + L / 2 : i - L / 2;
         const int seam_frame = bank.patch_start[track.seams[seam].bank_patch] + offset;
-        const float w = static_cast<float>(1 - std::abs((i + 0.5) - L / 2.0) / (L / 2.0));
+        const float w = static_cast<float>(SeamWeight(i, L));
         row = w * row + (1 - w) * bank.whitened.row(seam_frame);
         h = w * h + (1 - w) * bank.height[seam_frame];
       }
@@ -798,7 +796,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->encoder_reach = options.low_latency ? std::min(kLowLatencyReach, pad) : pad;
   s->decoder_reach = s->encoder_reach;
   s->smoothing_reach = SmoothingReach(options);
-  s->content_window = std::max(1, static_cast<int>(std::lround(options.content_window_seconds * s->fps)));
+  s->content_window = FramesIn(options.content_window_seconds, s->fps);
   s->max_warp_frames = options.max_warp_seconds * s->fps;
   const int latent = model.weights.w2.rows();
   s->sum = Eigen::RowVectorXd::Zero(latent);

@@ -13,7 +13,7 @@ namespace motionstyle {
 namespace {
 
 int WindowFrames(double frame_rate, const StyleDistanceOptions& options) {
-  return std::max(1, static_cast<int>(std::lround(options.window_seconds * frame_rate)));
+  return FramesIn(options.window_seconds, frame_rate);
 }
 
 absl::Status CheckOptions(const StyleDistanceOptions& o) {
@@ -122,7 +122,7 @@ absl::StatusOr<Eigen::MatrixXd> PoseWindowFeatures(const FeatureLayout& layout, 
   }
 
   const int window = WindowFrames(clip.frame_rate, options);
-  const int stride = std::max(1, static_cast<int>(std::lround(options.window_step_seconds * clip.frame_rate)));
+  const int stride = FramesIn(options.window_step_seconds, clip.frame_rate);
   const int windows = (frames - window) / stride + 1;
   const int samples = options.samples_per_window;
   Eigen::MatrixXd out(windows, samples * 2 * width);

@@ -77,11 +77,9 @@ StyledSequence SwapPatches(const StyleBank& bank, const PatchPlan& plan, int sou
   for (int t = 0; t < T; ++t) {
     const int k = t / L, i = t % L;
     const int main_frame = bank.patch_start[plan.patches[k].bank_patch] + i;
-    // Each sequence is trusted most at its patch centres: a linear cross-fade that gives the
-    // main patch full weight at its centre and the seam patch full weight at the border.
     const int seam = (t - L / 2) / L;
     const bool has_seam = t >= L / 2 && seam < seams;
-    const double w = has_seam ? 1 - std::abs((i + 0.5) - L / 2.0) / (L / 2.0) : 1.0;
+    const double w = has_seam ? SeamWeight(i, L) : 1.0;
     swapped.row(t) = bank.whitened.row(main_frame);
     out.root(t, 0) = bank.height[main_frame];
     out.root(t, 1) = bank.speed[main_frame];
@@ -211,8 +209,7 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
   const RowMatrixXf whitened = Whiten(source_statistics, source_latent);
   const double source_cadence = options.elastic && options.tempo_weight > 0 ? Cadence(layout, clip) : 0;
 
-  const int content_window =
-      options.keep_content ? std::max(1, static_cast<int>(std::lround(options.content_window_seconds * fps))) : 0;
+  const int content_window = options.keep_content ? FramesIn(options.content_window_seconds, fps) : 0;
 
   // Each style on its own time base.
   const int n_styles = static_cast<int>(styles.size());
@@ -222,14 +219,10 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
     const StyleBank& bank = *styles[i].bank;
     const int L = bank.patch_frames;
     ElasticSearch search;
-    search.lengths = options.elastic
-                         ? CandidateLengths(L, options.stretch_range,
-                                            std::max(1, static_cast<int>(std::lround(options.stretch_step_seconds * fps))))
-                         : std::vector<int>{L};
-    if (options.elastic && source_cadence > 0 && bank.cadence > 0) {
-      search.target_length = std::clamp(L * bank.cadence / source_cadence, static_cast<double>(search.lengths.front()),
-                                        static_cast<double>(search.lengths.back()));
-      search.tempo_weight = options.tempo_weight;
+    search.lengths = ConverterLengths(L, options.elastic, options.stretch_range, options.stretch_step_seconds, fps);
+    if (options.elastic) {
+      search.target_length = TempoTargetLength(L, search.lengths, bank.cadence, source_cadence);
+      if (search.target_length > 0) search.tempo_weight = options.tempo_weight;
     }
     styled[i] = SwapPatches(bank, MatchElasticPatches(whitened, bank, search), N, content_window);
   }

@@ -4,6 +4,7 @@
 // rotation and a translation per frame; a joint without position channels keeps its offset.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -76,6 +77,12 @@ std::vector<Vec3> WorldPositions(const Clip& clip);
 // as they were. For reading a few joints of a large rig.
 void FramePositions(const Clip& clip, int frame, const std::vector<int>& joints, Quat* world_rotations,
                     Vec3* world_positions);
+
+// Whole frames in `seconds` at `frame_rate`, rounded, at least 1 (windows and steps given in
+// seconds).
+inline int FramesIn(double seconds, double frame_rate) {
+  return std::max(1, static_cast<int>(std::lround(seconds * frame_rate)));
+}
 
 // True when two frame rates are one (within 1e-6 relative: "0.0333333" in a file is 30).
 inline bool SameFrameRate(double a, double b) { return std::abs(a - b) <= 1e-6 * std::abs(b); }

@@ -32,6 +32,19 @@ struct ElasticSearch {
 // |k * step| <= range * L (range 0 gives the rigid {L}).
 std::vector<int> CandidateLengths(int patch_frames, double range, int step);
 
+// What both converters (stylizer.h, stream_stylizer.h) search with, so they cannot drift:
+// the candidate lengths for patch length L, CandidateLengths with a step of
+// `stretch_step_seconds` (in frames, at least 1) when elastic, else the rigid {L};
+std::vector<int> ConverterLengths(int patch_frames, bool elastic, double stretch_range, double stretch_step_seconds,
+                                  double frame_rate);
+// the tempo prior's target (ElasticSearch::target_length): L times the style's cadence over
+// the source's, within `lengths`; 0 (no prior) when either cadence is 0;
+double TempoTargetLength(int patch_frames, const std::vector<int>& lengths, double style_cadence, double source_cadence);
+// and the weight of the main patch at output offset `offset` (0..L-1) against the seam patch
+// over its nearer border: each is trusted most at its own centre, so 1 at the patch's centre,
+// falling linearly to 0 at its borders.
+double SeamWeight(int offset, int patch_frames);
+
 struct PatchChoice {
   int source_start = 0;   // first source frame of the window
   int source_length = 0;  // frames it spans (one of the candidate lengths)
