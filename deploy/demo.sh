@@ -31,11 +31,13 @@ for _ in $(seq 1 100); do
 done
 $client info | head -6
 echo "demo: streaming $(basename "$source_clip") through the server in the style of $(basename "$style_clip")"
-$client stylize --style "$style_clip" --in "$source_clip" --out out/streamed.bvh --realtime
+$client stylize --style "$style_clip" --in "$source_clip" --out out/streamed.bvh --realtime \
+    --time-map out/streamed_time_map.csv
 build/engine/motionstyle stylize --source "$source_clip" --style "$style_clip" --out out/stylized.bvh \
     --time-map out/time_map.csv
 build/engine/motionstyle evaluate out/streamed.bvh --source "$source_clip" --style "$style_clip"
 build/engine/motionstyle render "$style_clip" "$source_clip" out/stylized.bvh out/streamed.bvh \
     --labels style,source,offline,streamed --out out/strip.svg --frames 120 --every 6 \
-    --html out/viewer.html --source source --style style --time-map offline=out/time_map.csv
+    --html out/viewer.html --source source --style style --time-map offline=out/time_map.csv \
+    --time-map streamed=out/streamed_time_map.csv
 echo "demo: out/streamed.bvh (through the server), out/stylized.bvh (offline), out/viewer.html (animated, open it in a browser), out/strip.svg (for documents)"

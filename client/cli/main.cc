@@ -18,6 +18,7 @@
 #include "motionstyle/client.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/latency_stats.h"
+#include "motionstyle/time_map.h"
 
 namespace ms = motionstyle;
 
@@ -31,7 +32,7 @@ int Fail(const absl::Status& status) {
 
 struct StylizeArgs {
   std::vector<std::string> styles;
-  std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0";
+  std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false;
   std::string map;
@@ -60,6 +61,8 @@ absl::StatusOr<ms::RigOptions> ReadRigOptions(const std::string& map, ms::RigOpt
 void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--in", a->in, "source clip (BVH) on any humanoid rig")->required()->check(CLI::ExistingFile);
   cmd->add_option("--out", a->out, "output BVH, in the input's hierarchy and channels")->required();
+  cmd->add_option("--time-map", a->time_map,
+                  "also write output frame -> input time (CSV, as motionstyle stylize --time-map; render reads it)");
   cmd->add_flag("--realtime", a->realtime, "send one frame per message at the frame rate, as a game would");
   cmd->add_option("--strength", a->strength, "style strength in [0, 1] (default 1)")->check(CLI::Range(0.0, 1.0));
   cmd->add_flag("--rigid", a->rigid, "no elastic stretching (keeps the source's timing)");
@@ -99,6 +102,10 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   if (!result.ok()) return Fail(result.status());
   absl::Status written = ms::WriteBvhFile(result->output, a.out);
   if (!written.ok()) return Fail(written);
+  if (!a.time_map.empty()) {
+    written = ms::WriteFileDurably(a.time_map, ms::TimeMapCsv(result->source_times, 1 / result->output.frame_time));
+    if (!written.ok()) return Fail(written);
+  }
   std::vector<double> latency = result->latency_ms;
   ms::LatencySummary s = ms::Summarize(latency);
   std::printf("%s: %d frames in, %d frames out (lookahead %d frames%s)\n", a.out.c_str(), input->num_frames(),

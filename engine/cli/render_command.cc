@@ -21,14 +21,13 @@
 #include "motionstyle/durable_file.h"
 #include "motionstyle/pose_strip.h"
 #include "motionstyle/retarget.h"
+#include "motionstyle/time_map.h"
 #include "quality_report.h"
 #include "viewer_page.h"
 
 namespace motionstyle::cli {
 namespace {
 
-// The header `stylize --time-map` writes (stylize_command.cc).
-constexpr char kTimeMapHeader[] = "output_frame,output_seconds,source_seconds";
 
 // A clip as read and as drawn (+Y up in centimetres when it has a rig, as it is otherwise).
 struct LoadedClip {
@@ -92,7 +91,7 @@ std::vector<double> ReadTimeMapOrExit(const std::string& path, const LoadedClip&
   std::getline(in, line);
   if (absl::StripTrailingAsciiWhitespace(line) != kTimeMapHeader)
     Fail(path + ":1: expected the time map header '" + kTimeMapHeader +
-         "' (as motionstyle stylize --time-map writes it), got '" + line + "'");
+         "' (as stylize --time-map writes it), got '" + line + "'");
   const double fps = out.read.frame_rate, source_end = Duration(source.read) + 1 / source.read.frame_rate;
   std::vector<double> source_seconds;
   for (int line_number = 2; std::getline(in, line); ++line_number) {

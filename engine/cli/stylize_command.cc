@@ -11,6 +11,7 @@
 #include "motionstyle/durable_file.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
+#include "motionstyle/time_map.h"
 
 namespace motionstyle::cli {
 namespace {
@@ -128,12 +129,9 @@ void AddStylizeCommand(CLI::App& app) {
     auto bvh = BvhFromClip(out, layout);
     if (!bvh.ok()) Fail(std::string(bvh.status().message()));
     if (auto s = WriteBvhFile(*bvh, args->out); !s.ok()) Fail(std::string(s.message()));
-    if (!args->time_map.empty()) {
-      std::string csv = "output_frame,output_seconds,source_seconds\n";
-      for (std::size_t f = 0; f < result->source_time.size(); ++f)
-        absl::StrAppend(&csv, f, ",", f / out.frame_rate, ",", result->source_time[f], "\n");
-      if (absl::Status s = WriteFileDurably(args->time_map, csv); !s.ok()) Fail(std::string(s.message()));
-    }
+    if (!args->time_map.empty())
+      if (absl::Status s = WriteFileDurably(args->time_map, TimeMapCsv(result->source_time, out.frame_rate)); !s.ok())
+        Fail(std::string(s.message()));
     std::printf("%s: %d frames from %d source frames, mean stretch %.3f (output/source duration), %.1f ms\n",
                 args->out.c_str(), result->clip.num_frames, source.num_frames, result->mean_stretch, ms);
   });
