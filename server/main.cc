@@ -42,6 +42,10 @@ void AddFlags(CLI::App& app, Flags& flags) {
       ->envname("MOTIONSTYLE_MAX_STREAMS")->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--cache-bytes", c.cache_bytes, "memory budget of the style cache in bytes (LRU eviction)")
       ->envname("MOTIONSTYLE_CACHE_BYTES")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--store-bytes", c.store_bytes,
+                 "bound on the --store directory's style files in bytes; a registration past it is "
+                 "RESOURCE_EXHAUSTED, nothing is evicted from disk (0: no bound)")
+      ->envname("MOTIONSTYLE_STORE_BYTES")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--tls-cert", c.tls_cert_file, "TLS certificate chain (PEM); with --tls-key")
       ->envname("MOTIONSTYLE_TLS_CERT")->check(CLI::ExistingFile);
   app.add_option("--tls-key", c.tls_key_file, "TLS private key (PEM); with --tls-cert")

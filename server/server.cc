@@ -84,7 +84,10 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
     s->metrics_port_ = *port;
     LogEvent(spdlog::level::info, absl::StrCat("metrics on http://", WithPort(config.metrics_address, *port), "/metrics"), {});
   }
-  auto store = StyleStore::Open(*s->model_, config.store_directory, config.cache_bytes, s->metrics_.get());
+  if (config.store_bytes > 0 && config.store_directory.empty())
+    return absl::InvalidArgumentError("--store-bytes bounds the store directory, and there is none (--store)");
+  auto store =
+      StyleStore::Open(*s->model_, config.store_directory, config.cache_bytes, s->metrics_.get(), config.store_bytes);
   if (!store.ok()) return store.status();
   s->store_ = *std::move(store);
   s->service_ = std::make_unique<StyleServiceImpl>(*s->model_, s->store_.get(), s->metrics_.get(), std::move(service));

@@ -30,6 +30,7 @@ struct ServerConfig {
   std::string store_directory;            // empty: styles in memory only
   std::string metrics_address;            // HOST:PORT for /metrics; empty: not served
   std::size_t cache_bytes = std::size_t{256} << 20;  // ~200 ten-second styles
+  std::size_t store_bytes = 0;  // bound on the store directory's style files; 0: none
   std::string tls_cert_file, tls_key_file;  // both or neither: TLS instead of plaintext
   ServiceOptions service;
 };

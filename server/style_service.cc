@@ -214,6 +214,7 @@ Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::Ge
   limits->set_max_concurrent_streams(options_.max_streams);
   limits->set_max_style_frames(options_.max_style_frames);
   limits->set_min_style_frames(DefaultPatchFrames(model_.layout.frame_rate));
+  limits->set_max_store_bytes(static_cast<int64_t>(store_->store_bytes()));
   for (const auto& [key, value] : model_.provenance) (*response->mutable_provenance())[key] = value;
   for (int r = 0; r < kNumRoles; ++r) response->add_roles(std::string(RoleName(static_cast<Role>(r))));
   for (const std::string& name : RigConventionNames()) response->add_rig_conventions(name);

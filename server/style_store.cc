@@ -35,11 +35,17 @@ bool IsStyleId(const std::string& id) {
   return true;
 }
 
-StyleStore::StyleStore(const Model& model, std::string directory, std::size_t cache_bytes, Metrics* metrics)
-    : model_(model), directory_(std::move(directory)), cache_bytes_(cache_bytes), metrics_(metrics) {}
+StyleStore::StyleStore(const Model& model, std::string directory, std::size_t cache_bytes, std::size_t store_bytes,
+                       Metrics* metrics)
+    : model_(model),
+      directory_(std::move(directory)),
+      cache_bytes_(cache_bytes),
+      store_bytes_(store_bytes),
+      metrics_(metrics) {}
 
 absl::StatusOr<std::unique_ptr<StyleStore>> StyleStore::Open(const Model& model, std::string directory,
-                                                             std::size_t cache_bytes, Metrics* metrics) {
+                                                             std::size_t cache_bytes, Metrics* metrics,
+                                                             std::size_t store_bytes) {
   if (!directory.empty()) {
     std::error_code ec;
     fs::create_directories(directory, ec);
@@ -47,7 +53,7 @@ absl::StatusOr<std::unique_ptr<StyleStore>> StyleStore::Open(const Model& model,
       return absl::FailedPreconditionError(
           absl::StrCat("style store '", directory, "' is not a usable directory: ", ec.message()));
   }
-  std::unique_ptr<StyleStore> store(new StyleStore(model, std::move(directory), cache_bytes, metrics));
+  std::unique_ptr<StyleStore> store(new StyleStore(model, std::move(directory), cache_bytes, store_bytes, metrics));
   if (!store->directory_.empty()) store->Scan();
   return store;
 }
@@ -75,7 +81,11 @@ void StyleStore::Scan() {
       continue;
     }
     std::lock_guard<std::mutex> lock(mu_);
-    index_[stem] = SummaryOf(**style);
+    StyleSummary summary = SummaryOf(**style);
+    summary.file_bytes = static_cast<std::size_t>(fs::file_size(path, ec));
+    if (ec) summary.file_bytes = 0;
+    disk_bytes_ += summary.file_bytes;
+    index_[stem] = summary;
     if (bytes_ + (*style)->bank.MemoryBytes() <= cache_bytes_) InsertLocked(*std::move(style));
   }
   LogEvent(spdlog::level::info, "style store opened",
@@ -114,13 +124,27 @@ absl::StatusOr<std::shared_ptr<const StoredStyle>> StyleStore::Put(std::string i
   style->id = std::move(id);
   style->name = std::move(name);
   style->bank = std::move(bank);
+  StyleSummary summary = SummaryOf(*style);
   // Written before it is listed: a style that is listed is on disk.
   if (!directory_.empty()) {
     if (absl::Status saved = Save(*style); !saved.ok())
       return absl::InternalError(absl::StrCat("cannot store style ", style->id, ": ", saved.message()));
+    std::error_code ec;
+    summary.file_bytes = static_cast<std::size_t>(fs::file_size(PathOf(style->id), ec));
+    if (ec) return absl::InternalError(absl::StrCat("cannot size the file of style ", style->id, ": ", ec.message()));
   }
   std::lock_guard<std::mutex> lock(mu_);
-  index_[style->id] = SummaryOf(*style);
+  auto known = index_.find(style->id);
+  const std::size_t replaced = known == index_.end() ? 0 : known->second.file_bytes;
+  if (known == index_.end() && store_bytes_ > 0 && disk_bytes_ + summary.file_bytes > store_bytes_) {
+    std::error_code ec;
+    fs::remove(PathOf(style->id), ec);
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "the style store is full: its files take ", disk_bytes_, " of ", store_bytes_, " bytes (--store-bytes) and ",
+        style->id, " needs ", summary.file_bytes, "; delete styles (DeleteStyle) or raise --store-bytes"));
+  }
+  disk_bytes_ += summary.file_bytes - replaced;
+  index_[style->id] = summary;
   InsertLocked(style);
   return std::shared_ptr<const StoredStyle>(style);
 }
@@ -142,7 +166,10 @@ std::shared_ptr<const StoredStyle> StyleStore::Get(const std::string& id) {
   if (!style.ok()) {
     LogEvent(spdlog::level::warn, "style store: dropping a style whose file no longer reads back",
              {Field("style_id", id), Field("error", std::string(style.status().message()))});
-    index_.erase(id);
+    if (auto known = index_.find(id); known != index_.end()) {
+      disk_bytes_ -= known->second.file_bytes;
+      index_.erase(known);
+    }
     return nullptr;
   }
   if (index_.count(id) == 0) return nullptr;  // deleted meanwhile
@@ -167,7 +194,10 @@ std::vector<StyleSummary> StyleStore::List() const {
 
 bool StyleStore::Delete(const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
-  if (index_.erase(id) == 0) return false;
+  auto known = index_.find(id);
+  if (known == index_.end()) return false;
+  disk_bytes_ -= known->second.file_bytes;
+  index_.erase(known);
   if (auto it = cache_.find(id); it != cache_.end()) {
     bytes_ -= it->second.style->bank.MemoryBytes();
     lru_.erase(it->second.lru);
@@ -185,6 +215,11 @@ bool StyleStore::Delete(const std::string& id) {
 std::size_t StyleStore::cached_bytes() const {
   std::lock_guard<std::mutex> lock(mu_);
   return bytes_;
+}
+
+std::size_t StyleStore::disk_bytes() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return disk_bytes_;
 }
 
 void StyleStore::InsertLocked(std::shared_ptr<const StoredStyle> style) {

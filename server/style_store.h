@@ -10,6 +10,11 @@
 //
 // Without a directory the cache is all there is: an evicted style is forgotten, and a
 // client that gets NOT_FOUND registers it again (what the reference client does).
+//
+// The directory's size can be bounded (`store_bytes`): a registration that would take the
+// styles' files past it is refused with RESOURCE_EXHAUSTED (nothing on disk is evicted to make
+// room; DeleteStyle frees it). The new file is written, measured, and removed again when it
+// does not fit, so the directory may pass the bound by one style file for that moment.
 #pragma once
 
 #include <cstddef>
@@ -46,6 +51,7 @@ struct StyleSummary {
   int frames = 0;          // style clip frames at the model's rate
   double cadence = 0;      // steps per second, 0 when not a clear gait
   std::size_t memory_bytes = 0;
+  std::size_t file_bytes = 0;  // its file in the directory, 0 without one
 };
 
 // True for strings of the form StyleIdOf (style_bank.h) returns.
@@ -56,12 +62,15 @@ class StyleStore {
   // `directory` empty: memory only. Otherwise it is created when missing and scanned: every
   // "<id>.safetensors" that reads back (checksum, format) and was made with `model` is
   // listed; anything else is skipped with a warning naming the file and why. Banks are
-  // loaded into the cache as they fit the budget. `metrics` may be null.
+  // loaded into the cache as they fit the budget. `store_bytes` bounds the directory's style
+  // files (0: no bound; files already there count, even past it). `metrics` may be null.
   static absl::StatusOr<std::unique_ptr<StyleStore>> Open(const Model& model, std::string directory,
-                                                          std::size_t cache_bytes, Metrics* metrics);
+                                                          std::size_t cache_bytes, Metrics* metrics,
+                                                          std::size_t store_bytes = 0);
 
   // Stores a style (replacing the name when the id is already known) and returns it. The
-  // file is written before the call returns; INTERNAL when it cannot be.
+  // file is written before the call returns; INTERNAL when it cannot be, RESOURCE_EXHAUSTED
+  // when a new style's file does not fit `store_bytes` (an id already stored always fits).
   absl::StatusOr<std::shared_ptr<const StoredStyle>> Put(std::string id, std::string name, StyleBank bank);
 
   // The style, from the cache or else from disk (a hit or a miss in the metrics); nullptr
@@ -76,10 +85,13 @@ class StyleStore {
   bool Delete(const std::string& id);
 
   std::size_t cached_bytes() const;
+  std::size_t disk_bytes() const;  // the styles' files in the directory
+  std::size_t store_bytes() const { return store_bytes_; }
   const std::string& directory() const { return directory_; }
 
  private:
-  StyleStore(const Model& model, std::string directory, std::size_t cache_bytes, Metrics* metrics);
+  StyleStore(const Model& model, std::string directory, std::size_t cache_bytes, std::size_t store_bytes,
+             Metrics* metrics);
 
   struct CacheEntry {
     std::shared_ptr<const StoredStyle> style;
@@ -100,6 +112,7 @@ class StyleStore {
   const Model& model_;
   const std::string directory_;
   const std::size_t cache_bytes_;
+  const std::size_t store_bytes_;
   Metrics* const metrics_;
 
   mutable std::mutex mu_;
@@ -107,6 +120,7 @@ class StyleStore {
   std::map<std::string, CacheEntry> cache_;
   std::list<std::string> lru_;
   std::size_t bytes_ = 0;
+  std::size_t disk_bytes_ = 0;  // sum of index_'s file_bytes
 };
 
 }  // namespace motionstyle::server

@@ -733,6 +733,72 @@ TEST(ServerStoreTest, EvictedStylesComeBackFromDiskAndTheMetricsCountIt) {
   EXPECT_THAT(text, HasSubstr("motionstyle_requests_total{code=\"OK\",method=\"RegisterStyle\"} 2"));
 }
 
+// A bounded store refuses what does not fit with RESOURCE_EXHAUSTED, evicts nothing from disk,
+// takes the style once another is deleted, and counts the files already there at start.
+TEST(ServerStoreTest, ABoundedStoreRefusesWhatDoesNotFitAndEvictsNothing) {
+  TempDir dir("bounded");
+  server::ServerConfig config;
+  config.store_directory = dir.path();
+  std::size_t one_file = 0;
+  {
+    auto probe = TestServer::Start(config);
+    ASSERT_NE(probe, nullptr);
+    MustRegister(*probe->Stub(), SwingClip(TheModel(), 60, 2.4, 0.6));
+    one_file = probe->server().store().disk_bytes();
+    ASSERT_GT(one_file, 0u);
+  }
+  std::filesystem::remove_all(dir.path());
+  config.store_bytes = 2 * one_file + one_file / 2;  // room for two such styles
+  std::vector<std::string> ids;
+  {
+    auto server = TestServer::Start(config);
+    ASSERT_NE(server, nullptr);
+    auto stub = server->Stub();
+    {
+      grpc::ClientContext context;
+      v1::ModelInfo info;
+      ASSERT_TRUE(stub->GetModelInfo(&context, {}, &info).ok());
+      EXPECT_EQ(info.limits().max_store_bytes(), static_cast<std::int64_t>(config.store_bytes));
+    }
+    ids.push_back(MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6)));
+    ids.push_back(MustRegister(*stub, SwingClip(TheModel(), 60, 1.4, 0.3)));
+    // The same motion again fits (it is stored once); a third does not.
+    EXPECT_EQ(MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6), "renamed"), ids[0]);
+    v1::StyleInfo info;
+    const grpc::Status full = RegisterBvh(*stub, SwingClip(TheModel(), 60, 1.9, 0.5), "third", &info);
+    EXPECT_EQ(full.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+    EXPECT_THAT(full.error_message(), HasSubstr("--store-bytes"));
+    EXPECT_THAT(full.error_message(), HasSubstr("the style store is full"));
+    int files = 0;
+    for (const auto& entry : std::filesystem::directory_iterator(dir.path())) files += entry.is_regular_file();
+    EXPECT_EQ(files, 2) << "the refused style's file is removed, the others kept";
+    for (const std::string& id : ids) EXPECT_NE(server->server().store().Get(id), nullptr);
+    // Deleting one makes room.
+    grpc::ClientContext context;
+    v1::DeleteStyleRequest remove;
+    remove.set_style_id(ids[1]);
+    v1::DeleteStyleResponse removed;
+    ASSERT_TRUE(stub->DeleteStyle(&context, remove, &removed).ok());
+    EXPECT_TRUE(RegisterBvh(*stub, SwingClip(TheModel(), 60, 1.9, 0.5), "third", &info).ok());
+  }
+  // After a restart the files already there count.
+  config.store_bytes = one_file;
+  auto restarted = TestServer::Start(config);
+  ASSERT_NE(restarted, nullptr);
+  EXPECT_GE(restarted->server().store().disk_bytes(), 2 * one_file - 64);
+  v1::StyleInfo info;
+  EXPECT_EQ(RegisterBvh(*restarted->Stub(), SwingClip(TheModel(), 60, 1.1, 0.4), "", &info).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
+  // A bound without a directory is a configuration error.
+  server::ServerConfig memory_only;
+  memory_only.store_bytes = 1000;
+  memory_only.listen = "127.0.0.1:0";
+  memory_only.model = DefaultModelShared();
+  auto refused = server::StyleServer::Start(memory_only);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_THAT(std::string(refused.status().message()), HasSubstr("--store-bytes"));
+}
+
 // The body of http://127.0.0.1:<port>/metrics, or "" when it cannot be fetched.
 std::string HttpGetMetrics(int port) {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
