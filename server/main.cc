@@ -42,6 +42,10 @@ void AddFlags(CLI::App& app, Flags& flags) {
       ->envname("MOTIONSTYLE_MAX_STREAMS")->check(CLI::Range(1, 100000))->capture_default_str();
   app.add_option("--cache-bytes", c.cache_bytes, "memory budget of the style cache in bytes (LRU eviction)")
       ->envname("MOTIONSTYLE_CACHE_BYTES")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--stream-idle-seconds", c.service.stream_idle_seconds,
+                 "end a Stylize stream that waits this long on its client (no message, or replies not read) "
+                 "with DEADLINE_EXCEEDED (0: never)")
+      ->envname("MOTIONSTYLE_STREAM_IDLE_SECONDS")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--store-bytes", c.store_bytes,
                  "bound on the --store directory's style files in bytes; a registration past it is "
                  "RESOURCE_EXHAUSTED, nothing is evicted from disk (0: no bound)")

@@ -52,6 +52,11 @@ Metrics::Metrics() : registry_(std::make_shared<prometheus::Registry>()) {
                        .Help("Style lookups not in memory (loaded from the store, or unknown)")
                        .Register(*registry_)
                        .Add({});
+  idle_ended_ = &prometheus::BuildCounter()
+                     .Name("motionstyle_idle_streams_ended_total")
+                     .Help("Stylize streams ended because they waited on their client longer than --stream-idle-seconds")
+                     .Register(*registry_)
+                     .Add({});
   cache_bytes_ = &prometheus::BuildGauge()
                       .Name("motionstyle_style_cache_bytes")
                       .Help("Bytes of style banks in the memory cache")
@@ -86,6 +91,7 @@ void Metrics::CountFrames(long frames) { frames_->Increment(static_cast<double>(
 void Metrics::ObserveFrameLatency(double seconds) { latency_->Observe(seconds); }
 void Metrics::CacheHit() { cache_hits_->Increment(); }
 void Metrics::CacheMiss() { cache_misses_->Increment(); }
+void Metrics::IdleStreamEnded() { idle_ended_->Increment(); }
 void Metrics::SetCacheBytes(std::size_t bytes, std::size_t styles) {
   cache_bytes_->Set(static_cast<double>(bytes));
   cache_styles_->Set(static_cast<double>(styles));

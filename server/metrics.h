@@ -8,6 +8,7 @@
 //                                                 (the algorithmic lookahead is not in it)
 //   motionstyle_style_cache_{hits,misses}_total   style lookups
 //   motionstyle_style_cache_bytes / _styles       what the cache holds
+//   motionstyle_idle_streams_ended_total          streams ended by --stream-idle-seconds
 #pragma once
 
 #include <cstddef>
@@ -47,6 +48,7 @@ class Metrics {
   void CacheHit();
   void CacheMiss();
   void SetCacheBytes(std::size_t bytes, std::size_t styles);
+  void IdleStreamEnded();
 
   // Every metric in the Prometheus text format (what the HTTP port serves).
   std::string Text() const;
@@ -62,6 +64,7 @@ class Metrics {
   prometheus::Counter* cache_misses_;
   prometheus::Gauge* cache_bytes_;
   prometheus::Gauge* cache_styles_;
+  prometheus::Counter* idle_ended_;
 };
 
 }  // namespace motionstyle::server

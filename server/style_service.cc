@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "channel_layout.h"
 #include "logging.h"
 #include "motionstyle/model_rig.h"
@@ -183,6 +184,16 @@ StyleServiceImpl::StyleServiceImpl(const Model& model, StyleStore* store, Metric
   // Eigen's GEMM threads spin while they wait, and parallelism comes from concurrent
   // streams anyway. (Eigen keeps this setting process-wide.)
   Eigen::setNbThreads(1);
+  if (options_.stream_idle_seconds > 0) watchdog_ = std::thread([this] { WatchIdleStreams(); });
+}
+
+StyleServiceImpl::~StyleServiceImpl() {
+  {
+    std::lock_guard<std::mutex> lock(streams_mu_);
+    stopping_ = true;
+  }
+  stop_watchdog_.notify_all();
+  if (watchdog_.joinable()) watchdog_.join();
 }
 
 Status StyleServiceImpl::Authorize(const grpc::ServerContextBase& context) const {
@@ -215,6 +226,7 @@ Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::Ge
   limits->set_max_style_frames(options_.max_style_frames);
   limits->set_min_style_frames(DefaultPatchFrames(model_.layout.frame_rate));
   limits->set_max_store_bytes(static_cast<int64_t>(store_->store_bytes()));
+  limits->set_stream_idle_seconds(options_.stream_idle_seconds);
   for (const auto& [key, value] : model_.provenance) (*response->mutable_provenance())[key] = value;
   for (int r = 0; r < kNumRoles; ++r) response->add_roles(std::string(RoleName(static_cast<Role>(r))));
   for (const std::string& name : RigConventionNames()) response->add_rig_conventions(name);
@@ -304,12 +316,16 @@ Status StyleServiceImpl::DeleteStyle(grpc::ServerContext* context, const v1::Del
 // One Stylize stream: read the config, then one message at a time (frames or a control),
 // answer, read the next; the half-close flushes the tail. gRPC runs these reactions on its
 // threads, one at a time per stream; at most one read or write is outstanding, and every
-// way out goes through End, once.
+// way out goes through End, once. The idle watchdog (WatchIdleStreams) may also end a stream
+// that waits on its client: it and the reactions hold the stream's mutex, and a reaction
+// that comes after the end (the outstanding read or write failing) does nothing.
 class StyleServiceImpl::StylizeReactor final
     : public grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse> {
  public:
   StylizeReactor(StyleServiceImpl& service, grpc::CallbackServerContext* context)
       : service_(service), context_(context), scope_(service, "Stylize", *context), slot_(service) {
+    service_.AddStream(this);
+    std::lock_guard<std::mutex> lock(mu_);
     if (Status auth = service_.Authorize(*context_); !auth.ok()) {
       End(auth);
     } else if (!slot_.acquired()) {
@@ -317,11 +333,27 @@ class StyleServiceImpl::StylizeReactor final
                  absl::StrCat("the server is at its limit of ", service_.options_.max_streams,
                               " concurrent streams: retry later or on another replica")));
     } else {
-      StartRead(&request_);
+      Read();
     }
   }
 
+  // Ends the stream when it has waited on its client (a read or a write outstanding) for
+  // longer than `idle_seconds`; from the watchdog's thread. Skips a stream whose reaction
+  // is running.
+  void EndIfIdle(double now, double idle_seconds) {
+    std::unique_lock<std::mutex> lock(mu_, std::try_to_lock);
+    if (!lock.owns_lock() || ended_ || !waiting_ || now - waiting_since_ <= idle_seconds) return;
+    if (service_.metrics_ != nullptr) service_.metrics_->IdleStreamEnded();
+    End(Status(StatusCode::DEADLINE_EXCEEDED,
+               absl::StrCat("the stream waited ", absl::StrFormat("%.1f", now - waiting_since_),
+                            " s on the client (", waiting_for_, "), past the server's idle limit of ",
+                            idle_seconds, " s (--stream-idle-seconds): half-close a paused stream and open a new one")));
+  }
+
   void OnReadDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    waiting_ = false;
+    if (ended_) return;
     // This thread's OpenMP regions (the engine parallelises some loops) run on it alone:
     // parallelism comes from the streams.
     omp_set_num_threads(1);
@@ -343,24 +375,30 @@ class StyleServiceImpl::StylizeReactor final
         status = Invalid("empty message: expected frames or a control");
     }
     if (!status.ok()) return End(status);
-    if (response_.frames_size() == 0) return StartRead(&request_);
+    if (response_.frames_size() == 0) return Read();
     service_.ObserveSent(stream_, response_);
-    StartWrite(&response_);
+    Write();
   }
 
   void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    waiting_ = false;
+    if (ended_) return;
     if (!ok)
       return End(Status(StatusCode::CANCELLED, context_->IsCancelled() ? "the client cancelled or its deadline passed"
                                                                        : "the client went away"));
     if (flushed_) return End(Status::OK);
-    StartRead(&request_);
+    Read();
   }
 
   // A cancelled call (the client, or its deadline) fails the outstanding read or write,
   // whose reaction ends the stream: no work continues for a client that is gone.
   void OnCancel() override {}
 
-  void OnDone() override { delete this; }
+  void OnDone() override {
+    service_.RemoveStream(this);
+    delete this;
+  }
 
  private:
   void Open() {
@@ -370,7 +408,22 @@ class StyleServiceImpl::StylizeReactor final
     response_.Clear();
     response_.mutable_started()->set_lookahead_frames(stream_.lookahead);
     response_.mutable_started()->set_model_id(service_.model_.id);
+    Write();
+  }
+
+  // The two ways to wait on the client, timed for the idle watchdog.
+  void Read() {
+    Wait("no message from it");
+    StartRead(&request_);
+  }
+  void Write() {
+    Wait("a reply it does not read");
     StartWrite(&response_);
+  }
+  void Wait(const char* what) {
+    waiting_ = true;
+    waiting_since_ = Now();
+    waiting_for_ = what;
   }
 
   // The client half-closed (or the call ended): flush the tail.
@@ -389,7 +442,7 @@ class StyleServiceImpl::StylizeReactor final
     if (response_.frames_size() == 0) return End(Status::OK);
     service_.ObserveSent(stream_, response_);
     flushed_ = true;
-    StartWrite(&response_);
+    Write();
   }
 
   void End(Status status) {
@@ -407,7 +460,31 @@ class StyleServiceImpl::StylizeReactor final
   v1::StylizeRequest request_;
   v1::StylizeResponse response_;
   bool opened_ = false, flushed_ = false, ended_ = false;
+  std::mutex mu_;  // the reactions' and the watchdog's
+  bool waiting_ = false;  // a read or write is outstanding
+  double waiting_since_ = 0;
+  const char* waiting_for_ = "";
 };
+
+void StyleServiceImpl::AddStream(StylizeReactor* stream) {
+  std::lock_guard<std::mutex> lock(streams_mu_);
+  streams_.insert(stream);
+}
+
+void StyleServiceImpl::RemoveStream(StylizeReactor* stream) {
+  std::lock_guard<std::mutex> lock(streams_mu_);
+  streams_.erase(stream);
+}
+
+void StyleServiceImpl::WatchIdleStreams() {
+  const double idle = options_.stream_idle_seconds;
+  const auto period = std::chrono::duration<double>(std::clamp(idle / 4, 0.05, 1.0));
+  std::unique_lock<std::mutex> lock(streams_mu_);
+  while (!stop_watchdog_.wait_for(lock, period, [this] { return stopping_; })) {
+    const double now = Now();
+    for (StylizeReactor* stream : streams_) stream->EndIfIdle(now, idle);
+  }
+}
 
 grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse>* StyleServiceImpl::Stylize(
     grpc::CallbackServerContext* context) {

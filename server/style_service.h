@@ -8,8 +8,12 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <cstddef>
+#include <mutex>
+#include <set>
 #include <string>
+#include <thread>
 
 #include <grpcpp/grpcpp.h>
 
@@ -37,6 +41,11 @@ struct ServiceOptions {
   // Frames of a registered style at the model's rate: 2 minutes at 30 frames/s, ~15 MB of
   // bank. The minimum is one patch (DefaultPatchFrames).
   int max_style_frames = 3600;
+  // A stream that waits on its client this long (no message arrives, or a reply is not
+  // read: flow control holds the write) is ended with DEADLINE_EXCEEDED, so an idle or stuck
+  // client does not hold a stream slot forever. 0: never. A game paused for longer should
+  // half-close and open a new stream.
+  double stream_idle_seconds = 60;
   // When not empty, every RPC of this service needs "authorization: Bearer <token>".
   std::string auth_token;
   // The bank of StreamOptions::neutral_prior for streams without source_statistics_style_id
@@ -48,6 +57,7 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
  public:
   // `model`, `store` and `metrics` must outlive the service.
   StyleServiceImpl(const Model& model, StyleStore* store, Metrics* metrics, ServiceOptions options);
+  ~StyleServiceImpl() override;  // stops the idle watchdog
 
   grpc::Status GetModelInfo(grpc::ServerContext* context, const v1::GetModelInfoRequest* request,
                             v1::ModelInfo* response) override;
@@ -76,6 +86,10 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
   grpc::Status ApplyControl(const v1::Control& control, Stream* stream);
   // Latency metrics of the output frames about to be sent.
   void ObserveSent(const Stream& stream, const v1::StylizeResponse& response) const;
+  // The idle watchdog: every open stream is listed; a thread ends those idle too long.
+  void AddStream(StylizeReactor* stream);
+  void RemoveStream(StylizeReactor* stream);
+  void WatchIdleStreams();
 
   const Model& model_;
   StyleStore* const store_;
@@ -85,6 +99,11 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
   const int lookahead_;
   const int low_latency_lookahead_;
   std::atomic<int> active_streams_{0};
+  std::mutex streams_mu_;  // before a stream's own mutex, never after
+  std::set<StylizeReactor*> streams_;
+  std::condition_variable stop_watchdog_;
+  bool stopping_ = false;
+  std::thread watchdog_;
 };
 
 }  // namespace motionstyle::server

@@ -513,6 +513,88 @@ TEST_F(ServerTest, ADeadlineShorterThanTheStreamIsDeadlineExceededAndStopsTheWor
   EXPECT_TRUE(StreamsDrain(server_->server(), 1.0));
 }
 
+// A stream that waits on its client past --stream-idle-seconds is ended with
+// DEADLINE_EXCEEDED naming the limit, and gives its slot back: one that sends nothing after
+// its config, and one that never reads its replies (flow control holds the server's write).
+// A stream that keeps sending is not ended.
+TEST(ServerIdleTest, StreamsWaitingOnTheirClientAreEndedAndBusyOnesAreNot) {
+  server::ServerConfig config;
+  config.service.stream_idle_seconds = 0.5;
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
+  {
+    grpc::ClientContext context;
+    v1::ModelInfo info;
+    ASSERT_TRUE(stub->GetModelInfo(&context, {}, &info).ok());
+    EXPECT_EQ(info.limits().stream_idle_seconds(), 0.5);
+  }
+  {  // silent after its config
+    grpc::ClientContext context;
+    auto stream = stub->Stylize(&context);
+    const auto start = std::chrono::steady_clock::now();
+    ASSERT_TRUE(stream->Write(ConfigMessage(ConfigFor(style))));
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+    const grpc::Status status = stream->Finish();
+    const double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    std::printf("a silent stream ended after %.2f s: %s\n", waited, status.error_message().c_str());
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+    EXPECT_THAT(status.error_message(), HasSubstr("--stream-idle-seconds"));
+    EXPECT_THAT(status.error_message(), HasSubstr("no message from it"));
+    EXPECT_GE(waited, 0.5);
+    EXPECT_LT(waited, 3.0);
+    EXPECT_TRUE(StreamsDrain(server->server(), 1.0));
+  }
+  {  // never reads: 1024-frame messages whose replies (~0.6 MB) pass the flow-control window
+    const Bvh source = ToBvh(SwingClip(TheModel(), 1024, 1.6, 0.3));
+    grpc::ClientContext context;
+    auto stream = stub->Stylize(&context);
+    ASSERT_TRUE(stream->Write(ConfigMessage(ConfigFor(style))));
+    // The writes go on a thread: once the server stops reading, they block too.
+    std::thread writer([&] {
+      for (int i = 0; i < 8; ++i)
+        if (!stream->Write(FramesMessage(WireFrames(source, 0, 1024)))) break;
+    });
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (server->server().service().active_streams() == 0 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    while (server->server().service().active_streams() > 0 && std::chrono::steady_clock::now() < deadline)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    EXPECT_EQ(server->server().service().active_streams(), 0) << "the stream that reads nothing was not ended";
+    context.TryCancel();
+    writer.join();
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+    stream->Finish();
+  }
+  {  // busy: a frame every 0.1 s for 1.5 s, three times the idle limit
+    const Bvh source = ToBvh(SwingClip(TheModel(), 15, 1.6, 0.3));
+    grpc::ClientContext context;
+    auto stream = stub->Stylize(&context);
+    std::thread reader([&] {
+      v1::StylizeResponse response;
+      while (stream->Read(&response)) {
+      }
+    });
+    ASSERT_TRUE(stream->Write(ConfigMessage(ConfigFor(style))));
+    bool written = true;
+    for (int f = 0; f < 15 && written; ++f) {
+      written = stream->Write(FramesMessage(WireFrames(source, f, 1)));
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    }
+    EXPECT_TRUE(written);
+    stream->WritesDone();
+    reader.join();
+    const grpc::Status status = stream->Finish();
+    EXPECT_TRUE(status.ok()) << status.error_message();
+  }
+  EXPECT_THAT(server->server().metrics().Text(), HasSubstr("motionstyle_idle_streams_ended_total 2"));
+}
+
 TEST_F(ServerTest, ACancelledClientsStreamStops) {
   const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
   const Bvh source = ToBvh(SwingClip(TheModel(), 60, 1.6, 0.3));
