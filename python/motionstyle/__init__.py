@@ -157,23 +157,24 @@ class Client:
 
     def stylize_file(self, source: str, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]],
                      out: str, *, weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
-                     rigid: bool = False, low_latency: bool = False, frames_per_message: int = 8,
-                     rig: Optional[Dict[str, str]] = None) -> StylizeResult:
+                     rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True,
+                     frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None) -> StylizeResult:
         """Stylises the BVH file `source` (any humanoid rig, at the model's frame rate) with one
         style or a blend (ids, StyleInfos or BVH files, registered first) and writes `out` with
-        the source's hierarchy and channels. `rig` maps the source's roles when needed."""
+        the source's hierarchy and channels. `rig` maps the source's roles when needed;
+        `clean_up_feet=False` leaves the feet to your own IK (a shorter lookahead)."""
         bvh = read_bvh(source)
         result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid,
-                                  low_latency=low_latency, frames_per_message=frames_per_message, rig=rig,
-                                  name=source)
+                                  low_latency=low_latency, clean_up_feet=clean_up_feet,
+                                  frames_per_message=frames_per_message, rig=rig, name=source)
         with open(out, "w", encoding="utf-8") as f:
             f.write(format_bvh(bvh, result.frames, bvh.frame_time))
         return result
 
     def stylize_bvh(self, bvh: Bvh, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]], *,
                     weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
-                    rigid: bool = False, low_latency: bool = False, frames_per_message: int = 8,
-                    rig: Optional[Dict[str, str]] = None, name: str = "the clip",
+                    rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True,
+                    frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None, name: str = "the clip",
                     on_frame: Optional[Callable[[pb.OutputFrame], None]] = None) -> StylizeResult:
         """stylize_file on a clip in memory (read_bvh, parse_bvh, or built by a tool such as the
         Blender add-on): returns the output frames, in `bvh`'s hierarchy and channel layout,
@@ -184,7 +185,7 @@ class Client:
             raise ValueError(f"{name}: {bvh.frame_rate:g} frames/s, the server's model takes {info.frame_rate:g}: "
                              f"resample it first (motionstyle-client stylize does)")
         styles = [style] if isinstance(style, (str, pb.StyleInfo)) else list(style)
-        config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency)
+        config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency, no_foot_cleanup=not clean_up_feet)
         for i, s in enumerate(styles):
             config.styles.add(style_id=self._style_id(s), weight=weights[i] if weights else 1.0)
         if strength is not None:

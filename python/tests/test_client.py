@@ -78,6 +78,11 @@ class ServerTest(unittest.TestCase):
         self.assertLess(len(written.frames), len(source.frames))
         self.assertEqual(result.lookahead_frames, self.client.model_info().lookahead_frames)
         self.assertTrue(all(a <= b for a, b in zip(result.source_times, result.source_times[1:])))
+        # Without the server's foot clean-up: the same frames but the feet, and a shorter wait.
+        raw = self.client.stylize_file(SOURCE, STYLE, out, strength=1.0, clean_up_feet=False)
+        self.assertEqual(len(raw.frames), len(result.frames))
+        self.assertLess(raw.lookahead_frames, result.lookahead_frames)
+        self.assertNotEqual(raw.frames, result.frames)
 
     def test_stylize_frames_yields_frames_as_they_arrive(self):
         style = self.client.register_style(STYLE)
