@@ -13,7 +13,7 @@ build_packages=(
   libeigen3-dev            # linear algebra for the engine
   nlohmann-json3-dev       # JSON header of the model file (safetensors layout)
   libcli11-dev             # command lines with --help
-  libgtest-dev             # unit tests
+  libgtest-dev libgmock-dev  # unit tests (GoogleTest and its matchers)
   libbenchmark-dev         # benchmarks (bench/)
   clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the BVH reader's fuzz target
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
