@@ -17,8 +17,9 @@
 #   --git         copy `git archive HEAD` instead of the working tree (build dirs excluded)
 #   --mirror URL  the Debian mirror to debootstrap from (default: the host's apt sources)
 #
-# The stylisation uses two clips from $MOTIONSTYLE_DATA (default ../shared/data), like
-# deploy/demo.sh; without them that step is skipped and said so. Needs root and the host's
+# The stylisation uses two clips from $MOTIONSTYLE_DATA (default ../shared/data); without
+# them that step is skipped and said so (the README's commands inside need no ../shared:
+# the real-data tests skip and the demo uses the bundled examples/). Needs root and the host's
 # own Debian mirror, read from its apt sources (/etc/apt/sources.list and
 # /etc/apt/sources.list.d: the first bookworm "deb" line or deb822 URIs; --mirror URL
 # overrides); installs debootstrap on the host when missing.
