@@ -54,9 +54,14 @@ void AddFlags(CLI::App& app, Flags& flags) {
       ->envname("MOTIONSTYLE_TLS_CERT")->check(CLI::ExistingFile);
   app.add_option("--tls-key", c.tls_key_file, "TLS private key (PEM); with --tls-cert")
       ->envname("MOTIONSTYLE_TLS_KEY")->check(CLI::ExistingFile);
-  app.add_option("--auth-token", c.service.auth_token,
-                 "require 'authorization: Bearer TOKEN' on every StyleService call (health is exempt)")
-      ->envname("MOTIONSTYLE_AUTH_TOKEN");
+  app.add_option("--auth-token", c.service.auth_tokens,
+                 "require 'authorization: Bearer TOKEN' on every StyleService call (health is exempt); "
+                 "several tokens (one per client, say): repeat the flag or separate them with commas")
+      ->envname("MOTIONSTYLE_AUTH_TOKEN")->delimiter(',');
+  app.add_option("--max-streams-per-token", c.service.max_streams_per_token,
+                 "concurrent Stylize streams one --auth-token may hold (more: RESOURCE_EXHAUSTED; 0: only "
+                 "--max-streams)")
+      ->envname("MOTIONSTYLE_MAX_STREAMS_PER_TOKEN")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--grace-seconds", flags.grace_seconds, "on SIGTERM/SIGINT, time running RPCs get to finish")
       ->envname("MOTIONSTYLE_GRACE_SECONDS")->check(CLI::NonNegativeNumber)->capture_default_str();
   app.add_option("--log-format", flags.log_format, "log lines as text or json")

@@ -1,9 +1,15 @@
 #include "metrics.h"
 
+#include <unistd.h>
+
 #include <exception>
+#include <filesystem>
+#include <fstream>
+#include <string>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "prometheus/collectable.h"
 #include "prometheus/counter.h"
 #include "prometheus/exposer.h"
 #include "prometheus/family.h"
@@ -20,9 +26,41 @@ prometheus::Histogram::BucketBoundaries LatencyBuckets() {
   return {0.0001, 0.00025, 0.0005, 0.001, 0.002, 0.003, 0.005, 0.0075, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 1};
 }
 
+prometheus::MetricFamily ProcessGauge(const char* name, const char* help, double value) {
+  prometheus::ClientMetric metric;
+  metric.gauge.value = value;
+  return {name, help, prometheus::MetricType::Gauge, {metric}};
+}
+
+// The process's resident memory, open file descriptors and threads, read from /proc/self
+// when scraped, so a soak can see them stay flat. -1 where /proc cannot be read.
+class ProcessCollectable final : public prometheus::Collectable {
+ public:
+  std::vector<prometheus::MetricFamily> Collect() const override {
+    double resident = -1, threads = -1, fds = -1;
+    std::ifstream statm("/proc/self/statm");
+    long pages_total = 0, pages_resident = 0;
+    if (statm >> pages_total >> pages_resident) resident = static_cast<double>(pages_resident) * sysconf(_SC_PAGESIZE);
+    std::ifstream status("/proc/self/status");
+    for (std::string line; std::getline(status, line);)
+      if (line.rfind("Threads:", 0) == 0) threads = std::stod(line.substr(8));
+    std::error_code error;
+    std::filesystem::directory_iterator fd("/proc/self/fd", error);
+    if (!error) {
+      fds = 0;
+      for (; fd != std::filesystem::directory_iterator(); fd.increment(error)) ++fds;
+      fds -= 1;  // the directory being listed
+    }
+    return {ProcessGauge("process_resident_memory_bytes", "Resident memory of the server process in bytes", resident),
+            ProcessGauge("process_open_fds", "Open file descriptors of the server process", fds),
+            ProcessGauge("process_threads", "Threads of the server process", threads)};
+  }
+};
+
 }  // namespace
 
-Metrics::Metrics() : registry_(std::make_shared<prometheus::Registry>()) {
+Metrics::Metrics()
+    : registry_(std::make_shared<prometheus::Registry>()), process_(std::make_shared<ProcessCollectable>()) {
   requests_ = &prometheus::BuildCounter()
                    .Name("motionstyle_requests_total")
                    .Help("RPCs finished, by method and gRPC status code")
@@ -78,6 +116,7 @@ absl::StatusOr<int> Metrics::Expose(const std::string& address) {
     return absl::UnavailableError(absl::StrCat("cannot serve metrics on ", address, ": ", e.what()));
   }
   exposer_->RegisterCollectable(registry_);
+  exposer_->RegisterCollectable(process_);
   const std::vector<int> ports = exposer_->GetListeningPorts();
   return ports.empty() ? 0 : ports.front();
 }
@@ -97,6 +136,10 @@ void Metrics::SetCacheBytes(std::size_t bytes, std::size_t styles) {
   cache_styles_->Set(static_cast<double>(styles));
 }
 
-std::string Metrics::Text() const { return prometheus::TextSerializer().Serialize(registry_->Collect()); }
+std::string Metrics::Text() const {
+  std::vector<prometheus::MetricFamily> families = registry_->Collect();
+  for (prometheus::MetricFamily& family : process_->Collect()) families.push_back(std::move(family));
+  return prometheus::TextSerializer().Serialize(families);
+}
 
 }  // namespace motionstyle::server

@@ -9,6 +9,10 @@
 //   motionstyle_style_cache_{hits,misses}_total   style lookups
 //   motionstyle_style_cache_bytes / _styles       what the cache holds
 //   motionstyle_idle_streams_ended_total          streams ended by --stream-idle-seconds
+//   process_resident_memory_bytes, process_open_fds, process_threads
+//                                                 the process itself, read from /proc/self
+//                                                 at each scrape (names as other languages'
+//                                                 Prometheus clients give them)
 #pragma once
 
 #include <cstddef>
@@ -18,6 +22,7 @@
 #include "absl/status/statusor.h"
 
 namespace prometheus {
+class Collectable;
 class Counter;
 class Exposer;
 class Gauge;
@@ -55,6 +60,7 @@ class Metrics {
 
  private:
   std::shared_ptr<prometheus::Registry> registry_;
+  std::shared_ptr<prometheus::Collectable> process_;
   std::unique_ptr<prometheus::Exposer> exposer_;
   prometheus::Family<prometheus::Counter>* requests_;
   prometheus::Gauge* active_streams_;

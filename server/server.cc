@@ -84,6 +84,10 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
     s->metrics_port_ = *port;
     LogEvent(spdlog::level::info, absl::StrCat("metrics on http://", WithPort(config.metrics_address, *port), "/metrics"), {});
   }
+  if (service.max_streams_per_token > 0 && service.auth_tokens.empty())
+    return absl::InvalidArgumentError("--max-streams-per-token counts streams by their --auth-token, and there is none");
+  for (const std::string& token : service.auth_tokens)
+    if (token.empty()) return absl::InvalidArgumentError("an --auth-token is empty");
   if (config.store_bytes > 0 && config.store_directory.empty())
     return absl::InvalidArgumentError("--store-bytes bounds the store directory, and there is none (--store)");
   auto store =

@@ -129,31 +129,49 @@ class StyleServiceImpl::RpcScope {
   std::vector<LogField> extra_;
 };
 
-// One of --max-streams stream slots, held for a stream's life.
+// One of --max-streams stream slots (and of its token's --max-streams-per-token), held for
+// a stream's life.
 class StyleServiceImpl::StreamSlot {
  public:
-  explicit StreamSlot(StyleServiceImpl& service) : service_(service) {
-    acquired_ = ++service_.active_streams_ <= service_.options_.max_streams;
-    if (!acquired_) {
-      --service_.active_streams_;
-    } else if (service_.metrics_ != nullptr) {
-      service_.metrics_->StreamOpened();
-    }
-  }
+  explicit StreamSlot(StyleServiceImpl& service) : service_(service) {}
   ~StreamSlot() { Release(); }
+  // Takes a slot for a stream authorised with token `token` (-1: none), or says which limit
+  // is reached.
+  Status Acquire(int token) {
+    const ServiceOptions& options = service_.options_;
+    if (++service_.active_streams_ > options.max_streams) {
+      --service_.active_streams_;
+      return Status(StatusCode::RESOURCE_EXHAUSTED,
+                    absl::StrCat("the server is at its limit of ", options.max_streams,
+                                 " concurrent streams: retry later or on another replica"));
+    }
+    if (token >= 0 && options.max_streams_per_token > 0 &&
+        ++service_.token_streams_[token] > options.max_streams_per_token) {
+      --service_.token_streams_[token];
+      --service_.active_streams_;
+      return Status(StatusCode::RESOURCE_EXHAUSTED,
+                    absl::StrCat("this bearer token holds its limit of ", options.max_streams_per_token,
+                                 " concurrent streams (--max-streams-per-token): end one and retry"));
+    }
+    acquired_ = true;
+    token_ = options.max_streams_per_token > 0 ? token : -1;
+    if (service_.metrics_ != nullptr) service_.metrics_->StreamOpened();
+    return Status::OK;
+  }
   // Gives the slot back (once): before a stream's status is sent, so a client that sees its
   // stream end can open the next one at once.
   void Release() {
     if (!acquired_) return;
     acquired_ = false;
     --service_.active_streams_;
+    if (token_ >= 0) --service_.token_streams_[token_];
     if (service_.metrics_ != nullptr) service_.metrics_->StreamClosed();
   }
-  bool acquired() const { return acquired_; }
 
  private:
   StyleServiceImpl& service_;
   bool acquired_ = false;
+  int token_ = -1;
 };
 
 // What one Stylize stream holds. The styles' shared pointers keep their banks alive while
@@ -180,7 +198,8 @@ StyleServiceImpl::StyleServiceImpl(const Model& model, StyleStore* store, Metric
       options_(std::move(options)),
       default_layout_(DefaultChannelLayout(model.layout)),
       lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(false))),
-      low_latency_lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(true))) {
+      low_latency_lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(true))),
+      token_streams_(std::make_unique<std::atomic<int>[]>(options_.auth_tokens.size())) {
   // Eigen's GEMM threads spin while they wait, and parallelism comes from concurrent
   // streams anyway. (Eigen keeps this setting process-wide.)
   Eigen::setNbThreads(1);
@@ -196,15 +215,19 @@ StyleServiceImpl::~StyleServiceImpl() {
   if (watchdog_.joinable()) watchdog_.join();
 }
 
-Status StyleServiceImpl::Authorize(const grpc::ServerContextBase& context) const {
-  if (options_.auth_token.empty()) return Status::OK;
+Status StyleServiceImpl::Authorize(const grpc::ServerContextBase& context, int* token) const {
+  if (token != nullptr) *token = -1;
+  if (options_.auth_tokens.empty()) return Status::OK;
   const auto& metadata = context.client_metadata();
   auto it = metadata.find("authorization");
   if (it == metadata.end()) return Status(StatusCode::UNAUTHENTICATED, "missing 'authorization: Bearer <token>' metadata");
-  const std::string expected = "Bearer " + options_.auth_token;
-  const grpc::string_ref& got = it->second;
-  if (!TokensMatch(std::string_view(got.data(), got.size()), expected))
-    return Status(StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
+  const std::string_view got(it->second.data(), it->second.size());
+  // Every token is compared, whichever matches: the time says nothing of which one did.
+  int match = -1;
+  for (std::size_t i = 0; i < options_.auth_tokens.size(); ++i)
+    if (TokensMatch(got, "Bearer " + options_.auth_tokens[i]) && match < 0) match = static_cast<int>(i);
+  if (match < 0) return Status(StatusCode::UNAUTHENTICATED, "the bearer token is not valid");
+  if (token != nullptr) *token = match;
   return Status::OK;
 }
 
@@ -223,6 +246,7 @@ Status StyleServiceImpl::GetModelInfo(grpc::ServerContext* context, const v1::Ge
   limits->set_max_message_bytes(options_.max_message_bytes);
   limits->set_max_stream_frames(options_.max_stream_frames);
   limits->set_max_concurrent_streams(options_.max_streams);
+  limits->set_max_concurrent_streams_per_token(options_.max_streams_per_token);
   limits->set_max_style_frames(options_.max_style_frames);
   limits->set_min_style_frames(DefaultPatchFrames(model_.layout.frame_rate));
   limits->set_max_store_bytes(static_cast<int64_t>(store_->store_bytes()));
@@ -326,12 +350,11 @@ class StyleServiceImpl::StylizeReactor final
       : service_(service), context_(context), scope_(service, "Stylize", *context), slot_(service) {
     service_.AddStream(this);
     std::lock_guard<std::mutex> lock(mu_);
-    if (Status auth = service_.Authorize(*context_); !auth.ok()) {
+    int token = -1;
+    if (Status auth = service_.Authorize(*context_, &token); !auth.ok()) {
       End(auth);
-    } else if (!slot_.acquired()) {
-      End(Status(StatusCode::RESOURCE_EXHAUSTED,
-                 absl::StrCat("the server is at its limit of ", service_.options_.max_streams,
-                              " concurrent streams: retry later or on another replica")));
+    } else if (Status slot = slot_.Acquire(token); !slot.ok()) {
+      End(slot);
     } else {
       Read();
     }

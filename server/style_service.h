@@ -14,6 +14,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <grpcpp/grpcpp.h>
 
@@ -46,8 +47,13 @@ struct ServiceOptions {
   // client does not hold a stream slot forever. 0: never. A game paused for longer should
   // half-close and open a new stream.
   double stream_idle_seconds = 60;
-  // When not empty, every RPC of this service needs "authorization: Bearer <token>".
-  std::string auth_token;
+  // When not empty, every RPC of this service needs "authorization: Bearer <token>" with one
+  // of these tokens (one per client or tenant, say); compared in constant time.
+  std::vector<std::string> auth_tokens;
+  // Concurrent Stylize streams one token may hold; one more is RESOURCE_EXHAUSTED, so one
+  // client cannot take every slot of max_streams. 0: only max_streams bounds them. Needs
+  // auth_tokens (without them there is no token to count by).
+  int max_streams_per_token = 0;
   // The bank of StreamOptions::neutral_prior for streams without source_statistics_style_id
   // (StyleServer::Start builds it from ServerConfig::neutral_prior_path); null: none.
   std::shared_ptr<const StyleBank> neutral_prior;
@@ -79,7 +85,9 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
   class StylizeReactor;
   struct Stream;
 
-  grpc::Status Authorize(const grpc::ServerContextBase& context) const;
+  // OK when the call carries one of auth_tokens (or none are set); `token` gets its index
+  // (-1 without tokens).
+  grpc::Status Authorize(const grpc::ServerContextBase& context, int* token = nullptr) const;
   grpc::Status DoRegisterStyle(const v1::RegisterStyleRequest& request, v1::StyleInfo* response);
   grpc::Status OpenStream(const v1::StylizeConfig& config, Stream* stream);
   grpc::Status PushFrames(const v1::Frames& frames, Stream* stream, v1::StylizeResponse* response);
@@ -99,6 +107,7 @@ class StyleServiceImpl final : public v1::StyleService::WithCallbackMethod_Styli
   const int lookahead_;
   const int low_latency_lookahead_;
   std::atomic<int> active_streams_{0};
+  std::unique_ptr<std::atomic<int>[]> token_streams_;  // per auth_tokens entry
   std::mutex streams_mu_;  // before a stream's own mutex, never after
   std::set<StylizeReactor*> streams_;
   std::condition_variable stop_watchdog_;

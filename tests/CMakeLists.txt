@@ -12,8 +12,12 @@ target_compile_definitions(motionstyle_test_support PRIVATE MOTIONSTYLE_SOURCE_D
                            MOTIONSTYLE_TEST_CACHE_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 # The service's tests (server_*, client_*) start a real server in-process.
 if(TARGET motionstyle_service)
-  add_library(motionstyle_server_fixture STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/server_fixture.cc)
+  add_library(motionstyle_server_fixture STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/server_fixture.cc
+              ${CMAKE_CURRENT_SOURCE_DIR}/support/server_process.cc)
   target_link_libraries(motionstyle_server_fixture PUBLIC motionstyle_service motionstyle_test_support)
+  # server_process.h runs the real motionstyle-server program.
+  target_compile_definitions(motionstyle_server_fixture PRIVATE MOTIONSTYLE_SERVER_BIN="$<TARGET_FILE:motionstyle-server>")
+  add_dependencies(motionstyle_server_fixture motionstyle-server)
 endif()
 foreach(source ${test_sources})
   get_filename_component(name ${source} NAME_WE)
@@ -25,10 +29,12 @@ foreach(source ${test_sources})
   if(name MATCHES "^(server|client)_")
     target_link_libraries(${name} PRIVATE motionstyle_server_fixture)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Labelled by program, so a build of a few programs runs just theirs (ctest -L).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600 LABELS ${name})
 endforeach()
-# The client's tests also link the client library and its command line's pieces.
-foreach(name client_test client_server_test)
+# The client's tests (and the crash test, whose callers are Clients) also link the client
+# library and its command line's pieces.
+foreach(name client_test client_server_test server_crash_test)
   if(TARGET ${name} AND TARGET motionstyle_client_cli)
     target_link_libraries(${name} PRIVATE motionstyle_client_cli)
   endif()

@@ -38,7 +38,7 @@ std::unique_ptr<server::StyleServer> StartServer(const std::string& token = "") 
   server::ServerConfig config;
   config.listen = "127.0.0.1:0";
   config.model = SharedModel();
-  config.service.auth_token = token;
+  if (!token.empty()) config.service.auth_tokens = {token};
   auto started = server::StyleServer::Start(config);
   EXPECT_TRUE(started.ok()) << started.status();
   return started.ok() ? std::move(*started) : nullptr;

@@ -19,9 +19,6 @@
 #include <thread>
 #include <vector>
 
-#include <arpa/inet.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -35,6 +32,7 @@
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "server_fixture.h"
+#include "server_process.h"
 #include "style_store.h"
 #include "test_data.h"
 
@@ -43,6 +41,8 @@ namespace {
 
 using ::testing::HasSubstr;
 using testing::DefaultModelShared;
+using testing::HttpGet;
+using testing::MetricValue;
 using testing::SwingClip;
 using testing::TempDir;
 using testing::TestServer;
@@ -444,6 +444,16 @@ TEST(ServerLimitsTest, TooManyFramesInOneMessageIsResourceExhausted) {
   EXPECT_THAT(result.status.error_message(), HasSubstr("at most 8"));
 }
 
+// Waits up to `seconds` for the server to have at most `streams` streams open.
+bool StreamsDrainTo(const server::StyleServer& server, int streams, double seconds) {
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (server.service().active_streams() > streams) {
+    if (std::chrono::steady_clock::now() > until) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  return true;
+}
+
 TEST(ServerLimitsTest, StreamsPastTheLimitAreResourceExhausted) {
   server::ServerConfig config;
   config.service.max_streams = 2;
@@ -481,15 +491,75 @@ TEST(ServerLimitsTest, StreamsPastTheLimitAreResourceExhausted) {
   }
 }
 
-// Waits up to `seconds` for the server to have no stream open.
-bool StreamsDrain(const server::StyleServer& server, double seconds) {
-  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
-  while (server.service().active_streams() > 0) {
-    if (std::chrono::steady_clock::now() > until) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  return true;
+// With --max-streams-per-token 1 and two tokens, each token holds one stream: a token's
+// second is RESOURCE_EXHAUSTED naming the per-token limit, the other token still gets one,
+// and a slot comes back when its stream ends.
+TEST(ServerLimitsTest, EachTokenHoldsAtMostItsStreams) {
+  server::ServerConfig config;
+  config.service.auth_tokens = {"alice", "bob"};
+  config.service.max_streams_per_token = 1;
+  auto server = TestServer::Start(config);
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  const auto context = [](const char* token) {
+    auto c = std::make_unique<grpc::ClientContext>();
+    c->AddMetadata("authorization", std::string("Bearer ") + token);
+    return c;
+  };
+  v1::RegisterStyleRequest reg;
+  reg.set_bvh_text(FormatBvh(ToBvh(SwingClip(TheModel(), 60, 2.4, 0.6))));
+  v1::StyleInfo info;
+  ASSERT_TRUE(stub->RegisterStyle(context("alice").get(), reg, &info).ok());
+  v1::ModelInfo model_info;
+  ASSERT_TRUE(stub->GetModelInfo(context("bob").get(), {}, &model_info).ok());
+  EXPECT_EQ(model_info.limits().max_concurrent_streams_per_token(), 1);
+  struct Open {
+    std::unique_ptr<grpc::ClientContext> context;
+    std::unique_ptr<grpc::ClientReaderWriter<v1::StylizeRequest, v1::StylizeResponse>> stream;
+  };
+  // A stream for `token`: started (true) or refused (false, with its status).
+  const auto open = [&](const char* token, Open* out, grpc::Status* refused) {
+    out->context = context(token);
+    out->stream = stub->Stylize(out->context.get());
+    out->stream->Write(ConfigMessage(ConfigFor(info.style_id())));
+    v1::StylizeResponse started;
+    if (out->stream->Read(&started) && started.has_started()) return true;
+    *refused = out->stream->Finish();
+    return false;
+  };
+  const auto finish = [](Open* o) {
+    o->stream->WritesDone();
+    v1::StylizeResponse response;
+    while (o->stream->Read(&response)) {
+    }
+    return o->stream->Finish();
+  };
+  Open alice1, alice2, bob1, alice3;
+  grpc::Status refused;
+  ASSERT_TRUE(open("alice", &alice1, &refused));
+  ASSERT_FALSE(open("alice", &alice2, &refused));
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  EXPECT_THAT(refused.error_message(), HasSubstr("this bearer token holds its limit of 1 concurrent streams"));
+  ASSERT_TRUE(open("bob", &bob1, &refused)) << refused.error_message();
+  EXPECT_TRUE(finish(&alice1).ok());
+  ASSERT_TRUE(StreamsDrainTo(server->server(), 1, 2.0));
+  ASSERT_TRUE(open("alice", &alice3, &refused)) << refused.error_message();
+  EXPECT_TRUE(finish(&alice3).ok());
+  EXPECT_TRUE(finish(&bob1).ok());
 }
+
+TEST(ServerLimitsTest, APerTokenLimitWithoutTokensDoesNotStart) {
+  server::ServerConfig config;
+  config.model = DefaultModelShared();
+  config.listen = "127.0.0.1:0";
+  config.service.max_streams_per_token = 2;
+  auto started = server::StyleServer::Start(config);
+  ASSERT_FALSE(started.ok());
+  EXPECT_THAT(std::string(started.status().message()), HasSubstr("--max-streams-per-token"));
+}
+
+// Waits up to `seconds` for the server to have no stream open.
+bool StreamsDrain(const server::StyleServer& server, double seconds) { return StreamsDrainTo(server, 0, seconds); }
 
 TEST_F(ServerTest, ADeadlineShorterThanTheStreamIsDeadlineExceededAndStopsTheWork) {
   const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
@@ -882,24 +952,6 @@ TEST(ServerStoreTest, ABoundedStoreRefusesWhatDoesNotFitAndEvictsNothing) {
 }
 
 // The body of http://127.0.0.1:<port>/metrics, or "" when it cannot be fetched.
-std::string HttpGetMetrics(int port) {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in address{};
-  address.sin_family = AF_INET;
-  address.sin_port = htons(static_cast<std::uint16_t>(port));
-  address.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  std::string reply;
-  if (::connect(fd, reinterpret_cast<sockaddr*>(&address), sizeof address) == 0) {
-    const std::string request = "GET /metrics HTTP/1.0\r\nHost: 127.0.0.1\r\n\r\n";
-    if (::write(fd, request.data(), request.size()) == static_cast<ssize_t>(request.size())) {
-      char buffer[4096];
-      for (ssize_t n; (n = ::read(fd, buffer, sizeof buffer)) > 0;) reply.append(buffer, static_cast<std::size_t>(n));
-    }
-  }
-  ::close(fd);
-  return reply;
-}
-
 TEST(ServerMetricsTest, PrometheusTextIsServedOverHttp) {
   server::ServerConfig config;
   config.metrics_address = "127.0.0.1:0";
@@ -909,25 +961,30 @@ TEST(ServerMetricsTest, PrometheusTextIsServedOverHttp) {
   auto stub = server->Stub();
   const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
   ASSERT_TRUE(RunStream(*stub, ConfigFor(style), SwingClip(TheModel(), 60, 1.6, 0.3), 4).status.ok());
-  const std::string text = HttpGetMetrics(server->server().metrics_port());
+  const std::string text = HttpGet(server->server().metrics_port(), "/metrics");
   EXPECT_THAT(text, HasSubstr("200 OK"));
   EXPECT_THAT(text, HasSubstr("motionstyle_requests_total{code=\"OK\",method=\"Stylize\"} 1"));
   EXPECT_THAT(text, HasSubstr("motionstyle_stylized_frames_total"));
   EXPECT_THAT(text, HasSubstr("motionstyle_active_streams 0"));
   EXPECT_THAT(text, HasSubstr("motionstyle_frame_latency_seconds_bucket"));
+  // The process's own resources, as a soak watches them: real values, not placeholders.
+  EXPECT_GT(MetricValue(text, "process_resident_memory_bytes"), 10e6);  // the model alone is more
+  EXPECT_GT(MetricValue(text, "process_open_fds"), 3);    // stdio and the listening sockets
+  EXPECT_GT(MetricValue(text, "process_threads"), 1);     // gRPC's and the idle watchdog
 }
 
 TEST(ServerAuthTest, ABearerTokenIsRequiredWhenSetButNotForHealth) {
   server::ServerConfig config;
-  config.service.auth_token = "s3cret";
+  config.service.auth_tokens = {"s3cret", "another-client"};
   auto server = TestServer::Start(config);
   ASSERT_NE(server, nullptr);
   auto stub = server->Stub();
   // Every StyleService RPC refuses a missing or wrong token (a prefix of the right one, a
-  // longer one, another scheme) and serves the right one.
+  // longer one, another scheme) and serves each of the right ones.
   const std::string style_bvh = FormatBvh(ToBvh(SwingClip(TheModel(), 60, 1.8, 0.4)));
-  for (const char* header : {"", "Bearer wrong", "Bearer s3cre", "Bearer s3cret2", "Basic s3cret", "Bearer s3cret"}) {
-    const bool right = std::string(header) == "Bearer s3cret";
+  for (const char* header : {"", "Bearer wrong", "Bearer s3cre", "Bearer s3cret2", "Basic s3cret", "Bearer s3cret",
+                             "Bearer another-client", "Bearer s3cretanother-client"}) {
+    const bool right = std::string(header) == "Bearer s3cret" || std::string(header) == "Bearer another-client";
     const auto check = [&](const char* method, const grpc::Status& status) {
       if (right) {
         EXPECT_NE(status.error_code(), grpc::StatusCode::UNAUTHENTICATED) << method << " " << status.error_message();
@@ -981,7 +1038,7 @@ TEST(ServerTlsTest, ServesOverTlsWithTheGivenCertificate) {
   config.model = DefaultModelShared();
   config.tls_cert_file = cert;
   config.tls_key_file = key;
-  config.service.auth_token = "tls-and-token";  // both at once
+  config.service.auth_tokens = {"tls-and-token"};  // both at once
   auto started = server::StyleServer::Start(config);
   ASSERT_TRUE(started.ok()) << started.status();
   std::unique_ptr<server::StyleServer> tls_server = *std::move(started);
@@ -1019,12 +1076,6 @@ TEST_F(ServerTest, HealthSaysServing) {
     ASSERT_TRUE(health->Check(&context, request, &response).ok()) << service;
     EXPECT_EQ(response.status(), grpc::health::v1::HealthCheckResponse::SERVING) << service;
   }
-}
-
-// The value of an unlabelled metric line "<name> <value>" in Prometheus text, or NaN.
-double MetricValue(const std::string& text, const std::string& name) {
-  const std::size_t at = text.find("\n" + name + " ");
-  return at == std::string::npos ? std::nan("") : std::stod(text.substr(at + name.size() + 2));
 }
 
 TEST_F(ServerTest, SixtyFourConcurrentStreamsComplete) {
