@@ -2,6 +2,8 @@
 // conversion between BVH files and the protocol's channel values.
 #include <gtest/gtest.h>
 
+#include <chrono>
+
 #include <cmath>
 #include <vector>
 
@@ -185,14 +187,19 @@ TEST(Client, ConnectFailsOnlyOnLocalProblems) {
   EXPECT_FALSE(bad.ok());
 }
 
-TEST(Client, UnreachableServerIsUnavailable) {
+// gRPC retries the call (client.h, "Retries") and gives up after its 5 attempts, within
+// their 7.5 s of backoff, with UNAVAILABLE: not at the deadline.
+TEST(Client, UnreachableServerIsUnavailableOnceTheRetriesAreSpent) {
   ClientOptions options;
-  options.deadline_seconds = 5;
+  options.deadline_seconds = 30;
   auto client = Client::Connect("127.0.0.1:1", options);
   ASSERT_TRUE(client.ok());
+  const auto start = std::chrono::steady_clock::now();
   auto info = (*client)->ModelInfo();
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_FALSE(info.ok());
   EXPECT_EQ(info.status().code(), absl::StatusCode::kUnavailable) << info.status();
+  EXPECT_LT(seconds, 10);
 }
 
 }  // namespace

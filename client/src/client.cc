@@ -107,6 +107,25 @@ absl::Status StylizeStream::Finish() {
 // ---------------------------------------------------------------------------------------
 // Client
 
+// gRPC's own retries (client.h, "Retries"): a call that fails UNAVAILABLE (no server
+// listening, a connection that broke) before it got any reply is tried again, 5 attempts in
+// all (gRPC's most), after waits of 0.5, 1, 2 and 4 s (+-20 %): 7.5 s in all to ride out a
+// restart, then UNAVAILABLE.
+// Every unary RPC is safe to repeat (a style's id is its content's hash); a stream is
+// retried only until its first reply, after that its caller opens a new one.
+constexpr char kRetryServiceConfig[] = R"({
+  "methodConfig": [{
+    "name": [{"service": "motionstyle.v1.StyleService"}],
+    "retryPolicy": {
+      "maxAttempts": 5,
+      "initialBackoff": "0.5s",
+      "maxBackoff": "4s",
+      "backoffMultiplier": 2,
+      "retryableStatusCodes": ["UNAVAILABLE"]
+    }
+  }]
+})";
+
 absl::StatusOr<std::unique_ptr<Client>> Client::Connect(const std::string& target,
                                                         const ClientOptions& options) {
   std::shared_ptr<grpc::ChannelCredentials> credentials;
@@ -121,6 +140,7 @@ absl::StatusOr<std::unique_ptr<Client>> Client::Connect(const std::string& targe
   }
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(-1);  // the server bounds what it sends
+  args.SetServiceConfigJSON(kRetryServiceConfig);
   if (!options.load_balancing_policy.empty()) args.SetLoadBalancingPolicyName(options.load_balancing_policy);
   auto channel = grpc::CreateCustomChannel(target, credentials, args);
   return std::unique_ptr<Client>(new Client(std::move(channel), options));

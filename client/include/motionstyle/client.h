@@ -17,6 +17,15 @@
 // replicas under round_robin). This applies to GetStyle and to StylizeClip; a caller driving
 // a StylizeStream itself calls RecoverNotFound() with the stream's final status and opens a
 // new stream.
+//
+// Retries: when a server is not there for a moment (restarting, a connection broken),
+// gRPC retries every call that failed UNAVAILABLE before the server answered it, 5 attempts with
+// exponential backoff (waits of 0.5, 1, 2 and 4 s, +-20 %: 7.5 s in all), and the channel
+// reconnects by itself. A stream that fails after its first reply (the server killed
+// mid-stream) ends UNAVAILABLE: its caller opens a new stream on the same Client and sends
+// the config again; the new stream starts afresh (its first output comes after the
+// lookahead), so a game resumes from its current frame. Other codes are not retried
+// (RESOURCE_EXHAUSTED is a limit: back off or go to another replica).
 // A Client is thread-safe: many threads may run calls and streams on one Client.
 #pragma once
 
