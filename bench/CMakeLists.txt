@@ -13,3 +13,11 @@ if(TARGET motionstyle_test_support)
   add_executable(style_quality ${CMAKE_CURRENT_SOURCE_DIR}/style_quality.cc)
   target_link_libraries(style_quality PRIVATE motionstyle_engine motionstyle_test_support)
 endif()
+# The server program under churn, from client processes, watched through its metrics; a
+# bounded run is a test, the 10-minute one is recorded in RESULTS.md.
+if(TARGET motionstyle_server_fixture AND TARGET motionstyle_client)
+  add_executable(churn_soak ${CMAKE_CURRENT_SOURCE_DIR}/churn_soak.cc)
+  target_link_libraries(churn_soak PRIVATE motionstyle_server_fixture motionstyle_client CLI11::CLI11)
+  add_test(NAME churn_soak COMMAND churn_soak --seconds 45)
+  set_tests_properties(churn_soak PROPERTIES TIMEOUT 180 LABELS churn_soak)
+endif()
