@@ -14,6 +14,7 @@ option(MOTIONSTYLE_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSa
 option(MOTIONSTYLE_NATIVE "Optimise for this machine's CPU (-march=native); turn off for portable binaries" ON)
 option(MOTIONSTYLE_BUILD_TESTS "Build the unit tests" ON)
 option(MOTIONSTYLE_BUILD_BENCH "Build the benchmarks in bench/" ON)
+option(MOTIONSTYLE_TSAN "Build with ThreadSanitizer (not with MOTIONSTYLE_SANITIZE)" OFF)
 option(MOTIONSTYLE_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 add_compile_options(-Wall -Wextra)
@@ -28,6 +29,19 @@ endif()
 if(MOTIONSTYLE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+endif()
+if(MOTIONSTYLE_FUZZ)
+  # Everything instrumented for coverage and ASan/UBSan, so the fuzz targets see into the
+  # engine and the server; each target links libFuzzer itself.
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(MOTIONSTYLE_TSAN)
+  if(MOTIONSTYLE_SANITIZE)
+    message(FATAL_ERROR "MOTIONSTYLE_TSAN and MOTIONSTYLE_SANITIZE exclude each other: one build each")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <memory>
+#include <mutex>
 #include <string_view>
 #include <utility>
 #include <vector>
@@ -201,8 +202,11 @@ StyleServiceImpl::StyleServiceImpl(const Model& model, StyleStore* store, Metric
       low_latency_lookahead_(StreamStylizer::Lookahead(model, LatencyOptions(true))),
       token_streams_(std::make_unique<std::atomic<int>[]>(options_.auth_tokens.size())) {
   // Eigen's GEMM threads spin while they wait, and parallelism comes from concurrent
-  // streams anyway. (Eigen keeps this setting process-wide.)
-  Eigen::setNbThreads(1);
+  // streams anyway. Eigen keeps this setting in a plain global that its products read, so it
+  // is written once per process, before any service's threads run (TSan saw a second
+  // server's constructor write it while the first one's streams read it).
+  static std::once_flag eigen_threads;
+  std::call_once(eigen_threads, [] { Eigen::setNbThreads(1); });
   if (options_.stream_idle_seconds > 0) watchdog_ = std::thread([this] { WatchIdleStreams(); });
 }
 
@@ -419,6 +423,10 @@ class StyleServiceImpl::StylizeReactor final
   void OnCancel() override {}
 
   void OnDone() override {
+    // gRPC calls this after the last reaction has returned, but that order goes through its
+    // own (uninstrumented) queues: taking the reactions' mutex first makes it visible to
+    // ThreadSanitizer, at the cost of one uncontended lock per stream.
+    { std::lock_guard<std::mutex> lock(mu_); }
     service_.RemoveStream(this);
     delete this;
   }

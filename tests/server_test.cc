@@ -628,7 +628,8 @@ TEST(ServerIdleTest, StreamsWaitingOnTheirClientAreEndedAndBusyOnesAreNot) {
       for (int i = 0; i < 8; ++i)
         if (!stream->Write(FramesMessage(WireFrames(source, 0, 1024)))) break;
     });
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    // Generous: under ThreadSanitizer stylising these frames takes ~10x as long.
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
     while (server->server().service().active_streams() == 0 && std::chrono::steady_clock::now() < deadline)
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     while (server->server().service().active_streams() > 0 && std::chrono::steady_clock::now() < deadline)
