@@ -37,7 +37,7 @@ if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
 endif()
 
 if(MOTIONSTYLE_FUZZ)
-  # The reader alone, instrumented; the rest of the engine is not what is being fuzzed.
+  # The reader alone: its runs stay fast (the request fuzzer, server/fuzz, covers the rest).
   add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc
                         ${CMAKE_CURRENT_SOURCE_DIR}/src/durable_file.cc)
   target_include_directories(bvh_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)

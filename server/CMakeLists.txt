@@ -16,6 +16,16 @@ target_link_libraries(motionstyle_service
 add_executable(motionstyle-server ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 target_link_libraries(motionstyle-server PRIVATE motionstyle_service CLI11::CLI11)
 
+# The request path fuzzed in process: bytes -> RegisterStyle calls and Stylize streams on the
+# real service and the bundled model (fuzz/request_fuzz.cc says how to run it).
+if(MOTIONSTYLE_FUZZ)
+  add_executable(request_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/request_fuzz.cc)
+  target_link_libraries(request_fuzz PRIVATE motionstyle_service)
+  target_compile_definitions(request_fuzz PRIVATE MOTIONSTYLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  target_compile_options(request_fuzz PRIVATE -fsanitize=fuzzer)
+  target_link_options(request_fuzz PRIVATE -fsanitize=fuzzer)
+endif()
+
 # The engine's DefaultModelPath() falls back to <prefix>/share/motionstyle/default.safetensors
 # (/usr/local by default) when the source tree's model is not there, so an installed server
 # starts without --model.

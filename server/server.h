@@ -51,6 +51,11 @@ class StyleServer {
   // The metrics' HTTP port, 0 when they are not served.
   int metrics_port() const { return metrics_port_; }
 
+  // A channel to this server through gRPC's in-process transport: every RPC takes the same
+  // path as one from the network (authorisation, validation, the stream engine) without a
+  // socket. For the request fuzzer.
+  std::shared_ptr<grpc::Channel> InProcessChannel() { return server_->InProcessChannel(grpc::ChannelArguments()); }
+
   // Health NOT_SERVING, then stops accepting RPCs and waits up to `grace` for running ones
   // (streams included), then cancels what is left. Safe to call from any thread, once.
   void Shutdown(absl::Duration grace);

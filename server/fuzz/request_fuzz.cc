@@ -1,0 +1,310 @@
+// libFuzzer target for the request path: bytes become RegisterStyle calls and Stylize
+// streams sent to a real StyleServer in this process through gRPC's in-process transport,
+// so they take the path a request from the network takes: authorisation, validation, frame
+// decoding, rig mapping, control handling and the stream engine, on the bundled model. Any
+// input must end in a status, never a crash, a sanitizer report or a hang.
+//
+// The first byte picks a mode:
+//   0  protobuf: the rest is records [2-byte length][bytes]; the first is parsed as a
+//      RegisterStyleRequest, the others as the StylizeRequests of one stream
+//   1  a structured stream: a config (styles, weights, strength, flags, a skeleton that may
+//      be altered, rig options) and messages (frames of a real walk with values replaced,
+//      counts that lie, controls, a second config, empty ones) built from the bytes, so the
+//      fuzzer gets past parsing into the engine
+//   2  a structured registration: frames or BVH text of a real walk, altered
+//
+// Build and run (as .ci/run does; -rss_limit_mb bounds memory):
+//   CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+//       -DMOTIONSTYLE_FUZZ=ON -DMOTIONSTYLE_BUILD_TESTS=OFF -DMOTIONSTYLE_BUILD_BENCH=OFF
+//   cmake --build build-fuzz -j2 --target request_fuzz
+//   mkdir -p build-fuzz/request-corpus
+//   build-fuzz/server/request_fuzz -max_total_time=60 -rss_limit_mb=2048 build-fuzz/request-corpus
+#include <fuzzer/FuzzedDataProvider.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <google/protobuf/stubs/logging.h>
+#include <grpcpp/grpcpp.h>
+
+#include "logging.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/feature_layout.h"
+#include "motionstyle/model_rig.h"
+#include "motionstyle/v1/style_service.grpc.pb.h"
+#include "server.h"
+#include "skeleton_wire.h"
+
+namespace {
+
+using namespace motionstyle;
+
+// The server, a stub on its in-process channel, two registered styles and a real walk in
+// the default channel layout; made once per process.
+struct Fixture {
+  std::unique_ptr<server::StyleServer> server;
+  std::unique_ptr<v1::StyleService::Stub> stub;
+  std::vector<std::string> style_ids;
+  Bvh walk;           // the default layout
+  std::string walk_text;
+};
+
+// The fixture cannot be made: say why and stop (not a finding of the fuzzer).
+[[noreturn]] void Die(const absl::Status& status) {
+  std::fprintf(stderr, "request_fuzz: cannot set up: %s\n", status.ToString().c_str());
+  std::abort();
+}
+
+Bvh Example(const char* name) {
+  auto bvh = ReadBvhFile(std::string(MOTIONSTYLE_SOURCE_DIR "/examples/") + name);
+  if (!bvh.ok()) Die(bvh.status());
+  return *std::move(bvh);
+}
+
+Fixture& TheFixture() {
+  static Fixture* fixture = [] {
+    auto* f = new Fixture;
+    spdlog::set_level(spdlog::level::off);  // one log line per RPC would drown the fuzzer's output
+    google::protobuf::SetLogHandler(nullptr);  // and protobuf's per refused string
+    server::ServerConfig config;
+    config.listen = "127.0.0.1:0";
+    config.model_path = DefaultModelPath();
+    config.cache_bytes = std::size_t{64} << 20;
+    config.service.max_frames_per_message = 256;
+    config.service.max_style_frames = 600;
+    config.service.stream_idle_seconds = 0;  // the fuzzer's own -timeout finds a stuck stream
+    auto started = server::StyleServer::Start(config);
+    if (!started.ok()) Die(started.status());
+    f->server = *std::move(started);
+    f->stub = v1::StyleService::NewStub(f->server->InProcessChannel());
+    const Bvh layout = DefaultChannelLayout(f->server->model().layout);
+    for (const char* name : {"dataset-2_walk_active_001.bvh", "dataset-2_walk_elderly_009.bvh"}) {
+      v1::RegisterStyleRequest request;
+      request.set_bvh_text(FormatBvh(Example(name)));
+      v1::StyleInfo info;
+      grpc::ClientContext context;
+      if (grpc::Status s = f->stub->RegisterStyle(&context, request, &info); !s.ok())
+        Die(absl::InternalError(s.error_message()));
+      f->style_ids.push_back(info.style_id());
+    }
+    // The walk on the model's skeleton in the default layout, 120 frames.
+    Bvh walk = Example("dataset-2_walk_normal_001.bvh");
+    walk.motion.conservativeResize(120, walk.motion.cols());
+    f->walk_text = FormatBvh(walk);
+    auto clip = ClipFromBvh(walk);
+    if (!clip.ok()) Die(clip.status());
+    auto canonical = CanonicalClip(f->server->model(), *clip);  // as the server makes frames
+    if (!canonical.ok()) Die(canonical.status());
+    // The default layout carries positions on the root chain only; the capture's other
+    // joints move by float noise (5e-6 cm) from their offsets.
+    for (int j = 0; j < canonical->num_joints(); ++j) {
+      const auto& channels = layout.joints[static_cast<std::size_t>(j)].channels;
+      if (std::find(channels.begin(), channels.end(), Channel::kXposition) != channels.end()) continue;
+      for (int frame = 0; frame < canonical->num_frames; ++frame)
+        canonical->translation(frame, j) = canonical->skeleton.offsets[static_cast<std::size_t>(j)];
+    }
+    auto in_layout = BvhFromClip(*canonical, layout);
+    if (!in_layout.ok()) Die(in_layout.status());
+    f->walk = *std::move(in_layout);
+    return f;
+  }();
+  return *fixture;
+}
+
+// Up to `max` printable ASCII characters: a string field with invalid UTF-8 does not even
+// serialise (protobuf refuses it on both sides), so it would reach nothing of ours.
+std::string SomeText(FuzzedDataProvider& data, std::size_t max) {
+  std::string text = data.ConsumeRandomLengthString(max);
+  for (char& c : text) c = static_cast<char>(' ' + static_cast<unsigned char>(c) % 95);
+  return text;
+}
+
+double SomeDouble(FuzzedDataProvider& data) {
+  switch (data.ConsumeIntegralInRange<int>(0, 7)) {
+    case 0: return std::numeric_limits<double>::quiet_NaN();
+    case 1: return std::numeric_limits<double>::infinity();
+    case 2: return -1;
+    case 3: return 0;
+    case 4: return 1;
+    case 5: return 1e300;
+    case 6: return data.ConsumeFloatingPointInRange<double>(-10, 10);
+    default: return data.ConsumeFloatingPoint<double>();
+  }
+}
+
+std::string SomeStyleId(FuzzedDataProvider& data, const Fixture& f) {
+  const int pick = data.ConsumeIntegralInRange<int>(0, 3);
+  if (pick < 2) return f.style_ids[static_cast<std::size_t>(pick)];
+  if (pick == 2) return "sty_0000000000000000";
+  return SomeText(data, 24);
+}
+
+void FillRig(FuzzedDataProvider& data, v1::RigOptions* rig) {
+  if (data.ConsumeBool()) rig->set_units(data.ConsumeBool() ? "m" : SomeText(data, 4));
+  if (data.ConsumeBool()) rig->set_up(data.ConsumeBool() ? "z" : SomeText(data, 3));
+  for (int i = data.ConsumeIntegralInRange<int>(0, 2); i > 0; --i)
+    (*rig->mutable_roles())[SomeText(data, 12)] = SomeText(data, 12);
+}
+
+// `count` frames of the walk from `first` (wrapping), some values replaced, the count
+// sometimes not what the values say.
+v1::Frames SomeFrames(FuzzedDataProvider& data, const Bvh& walk, int first, int count) {
+  v1::Frames frames;
+  frames.set_count(count);
+  const int channels = walk.num_channels();
+  for (int i = 0; i < count; ++i)
+    for (int c = 0; c < channels; ++c) frames.add_values(walk.motion((first + i) % walk.num_frames(), c));
+  for (int k = data.ConsumeIntegralInRange<int>(0, 4); k > 0 && frames.values_size() > 0; --k)
+    frames.set_values(data.ConsumeIntegralInRange<int>(0, frames.values_size() - 1), SomeDouble(data));
+  if (data.ConsumeIntegralInRange<int>(0, 7) == 0) frames.set_count(data.ConsumeIntegralInRange<int>(-2, 300));
+  if (data.ConsumeIntegralInRange<int>(0, 7) == 0 && frames.values_size() > 0) frames.mutable_values()->RemoveLast();
+  return frames;
+}
+
+v1::StylizeConfig SomeConfig(FuzzedDataProvider& data, const Fixture& f) {
+  v1::StylizeConfig config;
+  for (int i = data.ConsumeIntegralInRange<int>(0, 3); i > 0; --i) {
+    v1::WeightedStyle* style = config.add_styles();
+    style->set_style_id(SomeStyleId(data, f));
+    if (data.ConsumeBool()) style->set_weight(SomeDouble(data));
+  }
+  if (data.ConsumeBool()) config.set_strength(SomeDouble(data));
+  config.set_has_strength(data.ConsumeBool());
+  config.set_rigid(data.ConsumeBool());
+  config.set_low_latency(data.ConsumeBool());
+  config.set_no_foot_cleanup(data.ConsumeBool());
+  if (data.ConsumeBool()) config.set_max_warp_seconds(SomeDouble(data));
+  if (data.ConsumeIntegralInRange<int>(0, 3) == 0) config.set_source_statistics_style_id(SomeStyleId(data, f));
+  if (data.ConsumeIntegralInRange<int>(0, 2) == 0) {
+    // The model's own skeleton, renamed (another rig to retarget) or altered.
+    v1::Skeleton* skeleton = config.mutable_input_skeleton();
+    *skeleton = SkeletonProtoFromBvh(f.walk);
+    if (data.ConsumeBool())
+      for (v1::Joint& joint : *skeleton->mutable_joints()) joint.set_name("mixamorig:" + joint.name());
+    for (int k = data.ConsumeIntegralInRange<int>(0, 3); k > 0 && skeleton->joints_size() > 0; --k) {
+      v1::Joint* joint = skeleton->mutable_joints(data.ConsumeIntegralInRange<int>(0, skeleton->joints_size() - 1));
+      switch (data.ConsumeIntegralInRange<int>(0, 4)) {
+        case 0: joint->set_parent(data.ConsumeIntegralInRange<int>(-3, 40)); break;
+        case 1: joint->set_name(SomeText(data, 16)); break;
+        case 2: if (joint->offset_size() > 0) joint->set_offset(0, SomeDouble(data)); break;
+        case 3: joint->add_channels(SomeText(data, 10)); break;
+        default: joint->clear_channels();
+      }
+    }
+    if (data.ConsumeBool()) FillRig(data, config.mutable_input_rig());
+  }
+  return config;
+}
+
+// Sends `requests` on one stream (a reader thread drains the replies) and waits for its end.
+void RunStream(const Fixture& f, const std::vector<v1::StylizeRequest>& requests, bool cancel) {
+  grpc::ClientContext context;
+  context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+  auto stream = f.stub->Stylize(&context);
+  std::thread reader([&] {
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+  });
+  for (const v1::StylizeRequest& request : requests)
+    if (!stream->Write(request)) break;
+  if (cancel) context.TryCancel();
+  stream->WritesDone();
+  reader.join();
+  stream->Finish();
+}
+
+void FuzzProtobuf(FuzzedDataProvider& data, const Fixture& f) {
+  const auto record = [&] {
+    const std::size_t length = data.ConsumeIntegral<std::uint16_t>();
+    return data.ConsumeBytesAsString(length);
+  };
+  v1::RegisterStyleRequest registration;
+  if (registration.ParseFromString(record())) {
+    grpc::ClientContext context;
+    v1::StyleInfo info;
+    f.stub->RegisterStyle(&context, registration, &info);
+  }
+  std::vector<v1::StylizeRequest> requests;
+  while (data.remaining_bytes() > 0 && requests.size() < 16) {
+    v1::StylizeRequest request;
+    if (request.ParseFromString(record())) requests.push_back(std::move(request));
+  }
+  if (!requests.empty()) RunStream(f, requests, false);
+}
+
+void FuzzStream(FuzzedDataProvider& data, const Fixture& f) {
+  std::vector<v1::StylizeRequest> requests(1);
+  *requests[0].mutable_config() = SomeConfig(data, f);
+  int frame = 0;
+  for (int m = data.ConsumeIntegralInRange<int>(0, 16); m > 0; --m) {
+    v1::StylizeRequest request;
+    switch (data.ConsumeIntegralInRange<int>(0, 9)) {
+      case 0: case 1: case 2: case 3: case 4: {
+        const int count = data.ConsumeIntegralInRange<int>(0, 24);
+        *request.mutable_frames() = SomeFrames(data, f.walk, frame, count);
+        frame += count;
+        break;
+      }
+      case 5: request.mutable_control()->set_strength(SomeDouble(data)); break;
+      case 6:
+        for (int w = data.ConsumeIntegralInRange<int>(0, 4); w > 0; --w)
+          request.mutable_control()->mutable_weights()->add_weights(SomeDouble(data));
+        break;
+      case 7: request.mutable_control()->set_transition_to_style_id(SomeStyleId(data, f)); break;
+      case 8: *request.mutable_config() = SomeConfig(data, f); break;
+      default: break;  // empty
+    }
+    if (request.has_control() && data.ConsumeBool()) request.mutable_control()->set_over_seconds(SomeDouble(data));
+    requests.push_back(std::move(request));
+  }
+  RunStream(f, requests, data.ConsumeIntegralInRange<int>(0, 7) == 0);
+}
+
+void FuzzRegistration(FuzzedDataProvider& data, const Fixture& f) {
+  v1::RegisterStyleRequest request;
+  if (data.ConsumeBool()) {
+    const int count = data.ConsumeIntegralInRange<int>(0, 120);
+    *request.mutable_frames() = SomeFrames(data, f.walk, data.ConsumeIntegralInRange<int>(0, 119), count);
+  } else {
+    std::string text = f.walk_text;
+    for (int k = data.ConsumeIntegralInRange<int>(0, 6); k > 0; --k) {
+      const std::size_t at = data.ConsumeIntegralInRange<std::size_t>(0, text.size() - 1);
+      switch (data.ConsumeIntegralInRange<int>(0, 3)) {
+        case 0: text.resize(at); break;
+        case 1: text[at] = static_cast<char>(data.ConsumeBool() ? '\n' : ' ' + data.ConsumeIntegralInRange<int>(0, 94)); break;
+        case 2: text.insert(at, SomeText(data, 12)); break;
+        default: text.erase(at, data.ConsumeIntegralInRange<std::size_t>(0, 64));
+      }
+      if (text.empty()) text = " ";
+    }
+    request.set_bvh_text(text);
+  }
+  request.set_name(SomeText(data, 16));
+  if (data.ConsumeBool()) FillRig(data, request.mutable_rig());
+  grpc::ClientContext context;
+  v1::StyleInfo info;
+  f.stub->RegisterStyle(&context, request, &info);
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
+  const Fixture& f = TheFixture();
+  FuzzedDataProvider data(bytes, size);
+  switch (data.ConsumeIntegralInRange<int>(0, 2)) {
+    case 0: FuzzProtobuf(data, f); break;
+    case 1: FuzzStream(data, f); break;
+    default: FuzzRegistration(data, f);
+  }
+  return 0;
+}
