@@ -69,7 +69,7 @@ void StyleStore::Scan() {
   for (const fs::path& path : files) {
     const std::string file = path.filename().string(), stem = path.stem().string();
     if (path.extension() != kExtension || !IsStyleId(stem)) {
-      // Leftover temporaries of an interrupted write end in ".tmp-<pid>".
+      // Leftover temporaries of an interrupted write end in ".tmp-<pid>-<n>".
       LogEvent(spdlog::level::warn, "style store: skipping a file that is not <style id>.safetensors",
                {Field("file", path.string())});
       continue;

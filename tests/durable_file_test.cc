@@ -8,11 +8,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 namespace motionstyle {
 namespace {
@@ -80,6 +82,27 @@ TEST_F(DurableFileTest, AKillWhileWritingLeavesTheOldFile) {
   ::waitpid(child, &status, 0);
   const std::string now = Read(path_);
   EXPECT_TRUE(now == old_ || now == huge) << "a file of " << now.size() << " bytes";
+}
+
+// Two threads writing the same file at once (two clients registering one style): every
+// write succeeds and the file is one of them, whole. With one temporary per process, one
+// thread's rename took the other's temporary away ("No such file or directory").
+TEST_F(DurableFileTest, ConcurrentWritersOfOnePathAllSucceed) {
+  const std::string path = (dir_ / "shared.txt").string();
+  const std::string a(100000, 'a'), b(100000, 'b');
+  std::atomic<int> failures{0};
+  std::vector<std::thread> writers;
+  for (const std::string* contents : {&a, &b})
+    writers.emplace_back([&, contents] {
+      for (int i = 0; i < 50; ++i)
+        if (!WriteFileDurably(path, *contents).ok()) ++failures;
+    });
+  for (std::thread& t : writers) t.join();
+  EXPECT_EQ(failures, 0);
+  const std::string read = Read(path);
+  EXPECT_TRUE(read == a || read == b);
+  for (const auto& entry : std::filesystem::directory_iterator(dir_))
+    EXPECT_EQ(entry.path().string().find(".tmp-"), std::string::npos) << "left behind: " << entry.path();
 }
 
 TEST_F(DurableFileTest, ErrorsNameThePath) {

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <filesystem>
@@ -45,7 +46,10 @@ absl::Status WriteSynced(const std::string& temporary, std::string_view contents
 
 absl::Status WriteFileDurably(const std::string& path, std::string_view contents,
                               const std::function<void(DurableWriteStep)>& after_step) {
-  const std::string temporary = absl::StrCat(path, ".tmp-", ::getpid());
+  // Unique per write, not only per process: two threads writing the same path (two clients
+  // registering the same style) must not share a temporary, or one renames the other's away.
+  static std::atomic<unsigned long> writes{0};
+  const std::string temporary = absl::StrCat(path, ".tmp-", ::getpid(), "-", writes++);
   if (absl::Status written = WriteSynced(temporary, contents, path); !written.ok()) {
     std::remove(temporary.c_str());
     return written;

@@ -2,9 +2,11 @@
 // the one way every writer of the project (BVH, model and style files, checkpoints, the
 // CLI's maps and pictures) puts a file on disk.
 //
-// Steps: write "<path>.tmp-<pid>" and fsync it, rename it over <path>, fsync the folder (so
-// the rename itself survives a power cut). A crash before the rename leaves the old file
-// and possibly the temporary (which readers of <path> never see); after it, the new file.
+// Steps: write "<path>.tmp-<pid>-<n>" (n counts this process's writes) and fsync it, rename
+// it over <path>, fsync the folder (so the rename itself survives a power cut). A crash
+// before the rename leaves the old file and possibly the temporary (which readers of <path>
+// never see); after it, the new file. Threads may write the same path at once: each has its
+// own temporary, and the file is whole, the last rename's.
 #pragma once
 
 #include <functional>
