@@ -30,6 +30,7 @@
 #include "motionstyle/feature_layout.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/client.h"
+#include "motionstyle/metrics_scrape.h"
 #include "server_fixture.h"
 #include "server_process.h"
 
@@ -166,11 +167,11 @@ struct Sample {
   double t = 0, resident_mb = 0, fds = 0, threads = 0, streams = 0;
 };
 
+// NaN figures when the scrape fails: the flatness check then fails.
 Sample Take(int metrics_port, double t) {
-  const std::string text = testing::HttpGet(metrics_port, "/metrics");
-  return {t, testing::MetricValue(text, "process_resident_memory_bytes") / 1e6,
-          testing::MetricValue(text, "process_open_fds"), testing::MetricValue(text, "process_threads"),
-          testing::MetricValue(text, "motionstyle_active_streams")};
+  const std::string text = ScrapeMetrics(absl::StrCat("127.0.0.1:", metrics_port)).value_or("");
+  return {t, MetricValue(text, "process_resident_memory_bytes") / 1e6, MetricValue(text, "process_open_fds"),
+          MetricValue(text, "process_threads"), MetricValue(text, "motionstyle_active_streams")};
 }
 
 int RunSoak(double seconds, int clients, int workers, double sample_seconds, const std::string& self) {

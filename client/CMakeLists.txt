@@ -4,7 +4,8 @@ add_library(motionstyle_client STATIC
   ${CMAKE_CURRENT_SOURCE_DIR}/src/client.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/async_stylize_stream.cc
   ${CMAKE_CURRENT_SOURCE_DIR}/src/channel_frames.cc
-  ${CMAKE_CURRENT_SOURCE_DIR}/src/latency_stats.cc)
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/latency_stats.cc
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/metrics_scrape.cc)
 target_include_directories(motionstyle_client PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(motionstyle_client PUBLIC motionstyle_wire gRPC::grpc++ motionstyle_engine)
 

@@ -1,5 +1,6 @@
 #include "metrics.h"
 
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <exception>
@@ -32,8 +33,9 @@ prometheus::MetricFamily ProcessGauge(const char* name, const char* help, double
   return {name, help, prometheus::MetricType::Gauge, {metric}};
 }
 
-// The process's resident memory, open file descriptors and threads, read from /proc/self
-// when scraped, so a soak can see them stay flat. -1 where /proc cannot be read.
+// The process's CPU time, resident memory, open file descriptors and threads, read when
+// scraped, so a soak can see them stay flat and a load test the CPU per frame. -1 where they
+// cannot be read.
 class ProcessCollectable final : public prometheus::Collectable {
  public:
   std::vector<prometheus::MetricFamily> Collect() const override {
@@ -51,7 +53,17 @@ class ProcessCollectable final : public prometheus::Collectable {
       for (; fd != std::filesystem::directory_iterator(); fd.increment(error)) ++fds;
       fds -= 1;  // the directory being listed
     }
-    return {ProcessGauge("process_resident_memory_bytes", "Resident memory of the server process in bytes", resident),
+    rusage usage{};
+    const double cpu = ::getrusage(RUSAGE_SELF, &usage) != 0
+                           ? -1
+                           : usage.ru_utime.tv_sec + usage.ru_stime.tv_sec +
+                                 1e-6 * static_cast<double>(usage.ru_utime.tv_usec + usage.ru_stime.tv_usec);
+    prometheus::MetricFamily cpu_family = ProcessGauge("process_cpu_seconds_total",
+                                                       "User and system CPU time of the server process in seconds", cpu);
+    cpu_family.type = prometheus::MetricType::Counter;
+    cpu_family.metric[0].counter.value = cpu;
+    return {std::move(cpu_family),
+            ProcessGauge("process_resident_memory_bytes", "Resident memory of the server process in bytes", resident),
             ProcessGauge("process_open_fds", "Open file descriptors of the server process", fds),
             ProcessGauge("process_threads", "Threads of the server process", threads)};
   }

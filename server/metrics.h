@@ -9,7 +9,8 @@
 //   motionstyle_style_cache_{hits,misses}_total   style lookups
 //   motionstyle_style_cache_bytes / _styles       what the cache holds
 //   motionstyle_idle_streams_ended_total          streams ended by --stream-idle-seconds
-//   process_resident_memory_bytes, process_open_fds, process_threads
+//   process_cpu_seconds_total, process_resident_memory_bytes, process_open_fds,
+//   process_threads
 //                                                 the process itself, read from /proc/self
 //                                                 at each scrape (names as other languages'
 //                                                 Prometheus clients give them)

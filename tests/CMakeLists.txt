@@ -14,7 +14,7 @@ target_compile_definitions(motionstyle_test_support PRIVATE MOTIONSTYLE_SOURCE_D
 if(TARGET motionstyle_service)
   add_library(motionstyle_server_fixture STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/server_fixture.cc
               ${CMAKE_CURRENT_SOURCE_DIR}/support/server_process.cc)
-  target_link_libraries(motionstyle_server_fixture PUBLIC motionstyle_service motionstyle_test_support)
+  target_link_libraries(motionstyle_server_fixture PUBLIC motionstyle_service motionstyle_client motionstyle_test_support)
   # server_process.h runs the real motionstyle-server program.
   target_compile_definitions(motionstyle_server_fixture PRIVATE MOTIONSTYLE_SERVER_BIN="$<TARGET_FILE:motionstyle-server>")
   add_dependencies(motionstyle_server_fixture motionstyle-server)

@@ -3,6 +3,7 @@
 // tests need no motion capture: every RPC through the client, whole-clip streams (paced and
 // not, with a transition and in another channel layout), errors with the server's codes,
 // the bearer token, and the re-register path against a replica that lacks the style.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -435,6 +436,38 @@ TEST_F(ClientServerTest, LoadTestReportsThroughputLatencyAndNoErrors) {
   EXPECT_EQ(j["streams"], 4);
   EXPECT_TRUE(j["latency_ms"].contains("p99"));
   std::printf("%s", cli::FormatReport(report).c_str());
+}
+
+// With the server's metrics address, the report has the server's CPU per stylised frame from
+// its own counters; a wrong address says why the figure is missing.
+TEST(ClientLoadTest, ServerCpuPerFrameComesFromTheServersMetrics) {
+  server::ServerConfig config;
+  config.listen = "127.0.0.1:0";
+  config.model = SharedModel();
+  config.metrics_address = "127.0.0.1:0";
+  auto started = server::StyleServer::Start(config);
+  ASSERT_TRUE(started.ok()) << started.status();
+  std::unique_ptr<server::StyleServer> server = *std::move(started);
+  auto client = ConnectTo(server->address());
+  auto style = client->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok());
+  cli::LoadTestOptions options;
+  options.streams = 2;
+  options.duration_seconds = 1;
+  options.style_ids = {style->style_id()};
+  options.server_metrics = "127.0.0.1:" + std::to_string(server->metrics_port());
+  cli::LoadTestReport report = cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
+  ASSERT_TRUE(report.server.has_value()) << report.server_metrics_error;
+  EXPECT_GE(report.server->frames, report.frames_received);  // the server counts what it sent
+  EXPECT_GT(report.server->cpu_seconds, 0);
+  EXPECT_GT(report.server->cpu_us_per_frame, 0);
+  EXPECT_THAT(cli::FormatReport(report), ::testing::HasSubstr("us per frame"));
+  EXPECT_TRUE(cli::ReportToJson(report)["server"].contains("cpu_us_per_frame"));
+  options.server_metrics = "127.0.0.1:1";
+  report = cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
+  EXPECT_FALSE(report.server.has_value());
+  EXPECT_THAT(report.server_metrics_error, ::testing::HasSubstr("127.0.0.1:1"));
+  server->Shutdown(absl::Seconds(1));
 }
 
 }  // namespace

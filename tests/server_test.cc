@@ -28,6 +28,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/metrics.h"
+#include "motionstyle/metrics_scrape.h"
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
@@ -41,8 +42,6 @@ namespace {
 
 using ::testing::HasSubstr;
 using testing::DefaultModelShared;
-using testing::HttpGet;
-using testing::MetricValue;
 using testing::SwingClip;
 using testing::TempDir;
 using testing::TestServer;
@@ -962,8 +961,9 @@ TEST(ServerMetricsTest, PrometheusTextIsServedOverHttp) {
   auto stub = server->Stub();
   const std::string style = MustRegister(*stub, SwingClip(TheModel(), 60, 2.4, 0.6));
   ASSERT_TRUE(RunStream(*stub, ConfigFor(style), SwingClip(TheModel(), 60, 1.6, 0.3), 4).status.ok());
-  const std::string text = HttpGet(server->server().metrics_port(), "/metrics");
-  EXPECT_THAT(text, HasSubstr("200 OK"));
+  auto scraped = ScrapeMetrics("127.0.0.1:" + std::to_string(server->server().metrics_port()));
+  ASSERT_TRUE(scraped.ok()) << scraped.status();
+  const std::string& text = *scraped;
   EXPECT_THAT(text, HasSubstr("motionstyle_requests_total{code=\"OK\",method=\"Stylize\"} 1"));
   EXPECT_THAT(text, HasSubstr("motionstyle_stylized_frames_total"));
   EXPECT_THAT(text, HasSubstr("motionstyle_active_streams 0"));
@@ -972,6 +972,11 @@ TEST(ServerMetricsTest, PrometheusTextIsServedOverHttp) {
   EXPECT_GT(MetricValue(text, "process_resident_memory_bytes"), 10e6);  // the model alone is more
   EXPECT_GT(MetricValue(text, "process_open_fds"), 3);    // stdio and the listening sockets
   EXPECT_GT(MetricValue(text, "process_threads"), 1);     // gRPC's and the idle watchdog
+  EXPECT_GT(MetricValue(text, "process_cpu_seconds_total"), 0);
+  // Nothing listening: UNAVAILABLE naming the address.
+  auto none = ScrapeMetrics("127.0.0.1:1");
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(std::string(none.status().message()), HasSubstr("127.0.0.1:1"));
 }
 
 TEST(ServerAuthTest, ABearerTokenIsRequiredWhenSetButNotForHealth) {

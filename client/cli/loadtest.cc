@@ -9,8 +9,10 @@
 #include <thread>
 
 #include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "motionstyle/async_stylize_stream.h"
+#include "motionstyle/metrics_scrape.h"
 
 namespace motionstyle::cli {
 namespace {
@@ -255,12 +257,40 @@ class LoadTest {
 }  // namespace
 
 LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options) {
+  // The server's counters before and after: CPU seconds and stylised frames.
+  const auto read_server = [&]() -> absl::StatusOr<std::pair<double, double>> {
+    auto text = ScrapeMetrics(options.server_metrics);
+    if (!text.ok()) return text.status();
+    const double cpu = MetricValue(*text, "process_cpu_seconds_total");
+    const double frames = MetricValue(*text, "motionstyle_stylized_frames_total");
+    if (std::isnan(cpu) || std::isnan(frames))
+      return absl::NotFoundError(absl::StrCat("metrics at ", options.server_metrics,
+                                              " lack process_cpu_seconds_total or motionstyle_stylized_frames_total"));
+    return std::make_pair(cpu, frames);
+  };
+  absl::StatusOr<std::pair<double, double>> before = absl::NotFoundError("");
+  if (!options.server_metrics.empty()) before = read_server();
   const Clock::time_point start = Clock::now();
   const Clock::time_point end =
       start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.duration_seconds));
   LoadTest test(client, clip, frame_rate, options);
   test.Run(end);
-  return test.Report(std::chrono::duration<double>(Clock::now() - start).count());
+  const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+  LoadTestReport report = test.Report(elapsed);
+  if (!options.server_metrics.empty()) {
+    auto after = before.ok() ? read_server() : before;
+    if (after.ok()) {
+      ServerCost cost;
+      cost.cpu_seconds = after->first - before->first;
+      cost.frames = after->second - before->second;
+      cost.cpu_us_per_frame = cost.frames > 0 ? 1e6 * cost.cpu_seconds / cost.frames : 0;
+      cost.cores = elapsed > 0 ? cost.cpu_seconds / elapsed : 0;
+      report.server = cost;
+    } else {
+      report.server_metrics_error = std::string(after.status().message());
+    }
+  }
+  return report;
 }
 
 std::string FormatReport(const LoadTestReport& r) {
@@ -277,6 +307,10 @@ std::string FormatReport(const LoadTestReport& r) {
       "latency: from sending the last input frame each output frame depends on; algorithmic lookahead %d frames "
       "(%.0f ms) not included\n",
       r.lookahead_frames, r.lookahead_ms);
+  if (r.server)
+    out += absl::StrFormat("server: %.1f CPU s for %.0f frames: %.1f us per frame, %.2f cores busy\n",
+                           r.server->cpu_seconds, r.server->frames, r.server->cpu_us_per_frame, r.server->cores);
+  if (!r.server_metrics_error.empty()) out += "server: not measured: " + r.server_metrics_error + "\n";
   return out;
 }
 
@@ -299,7 +333,12 @@ nlohmann::json ReportToJson(const LoadTestReport& r) {
           {"lookahead_frames", r.lookahead_frames},
           {"lookahead_ms", r.lookahead_ms},
           {"streams_opened", r.streams_opened},
-          {"errors", errors}};
+          {"errors", errors},
+          {"server", r.server ? nlohmann::json{{"cpu_seconds", r.server->cpu_seconds},
+                                               {"frames", r.server->frames},
+                                               {"cpu_us_per_frame", r.server->cpu_us_per_frame},
+                                               {"cores", r.server->cores}}
+                              : nlohmann::json(nullptr)}};
 }
 
 }  // namespace motionstyle::cli

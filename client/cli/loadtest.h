@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,18 @@ struct LoadTestOptions {
   // Stream i uses style_ids[i % size].
   std::vector<std::string> style_ids;
   v1::StylizeConfig config;          // template: styles are filled in per stream
+  // The server's --metrics HOST:PORT: its CPU time and stylised frames are read before and
+  // after, for the server's CPU per frame apart from the client's (empty: not reported).
+  std::string server_metrics;
+};
+
+// What the server's own metrics say of the test's time (process_cpu_seconds_total,
+// motionstyle_stylized_frames_total, before and after).
+struct ServerCost {
+  double cpu_seconds = 0;            // the server process's CPU time during the test
+  double frames = 0;                 // frames it stylised meanwhile (every client's)
+  double cpu_us_per_frame = 0;
+  double cores = 0;                  // cpu_seconds / wall time: cores the server kept busy
 };
 
 struct LoadTestReport {
@@ -51,6 +64,8 @@ struct LoadTestReport {
   double lookahead_ms = 0;
   std::int64_t streams_opened = 0;
   std::map<std::string, std::int64_t> errors;  // status code name -> count
+  std::optional<ServerCost> server;  // with LoadTestOptions::server_metrics
+  std::string server_metrics_error;  // why `server` is missing when it was asked for
 };
 
 // `clip` is at the model's frame rate (`frame_rate`) in the layout the config names.

@@ -186,6 +186,10 @@ int main(int argc, char** argv) {
   load->add_flag("--rigid", rigid, "no elastic stretching");
   load->add_flag("--low-latency", low_latency, "the server's low-latency mode");
   load->add_flag("--no-clean-feet", no_feet, "no foot-contact clean-up on the server");
+  std::string server_metrics;
+  load->add_option("--server-metrics", server_metrics,
+                   "the server's --metrics HOST:PORT: also report its CPU per stylised frame and the cores it "
+                   "kept busy (process_cpu_seconds_total), apart from this client's");
 
   CLI11_PARSE(app, argc, argv);
 
@@ -322,6 +326,7 @@ int main(int argc, char** argv) {
     lt.ramp_seconds = ramp;
     lt.realtime = realtime;
     lt.frames_per_message = fpm;
+    lt.server_metrics = server_metrics;
     for (const std::string& ref : refs) {
       auto id = client.ResolveStyle(ref);
       if (!id.ok()) return Fail(id.status());

@@ -49,11 +49,4 @@ class ServerProcess {
 // The last `lines` lines of a text file ("" when it cannot be read).
 std::string TailOfFile(const std::string& path, int lines = 30);
 
-// The body of GET http://127.0.0.1:<port><path> with its status line and headers ("" when
-// nothing answers).
-std::string HttpGet(int port, const std::string& path);
-
-// The value of the unlabelled sample "<name> <value>" in Prometheus text; NaN when absent.
-double MetricValue(const std::string& text, const std::string& name);
-
 }  // namespace motionstyle::testing
