@@ -33,7 +33,8 @@ endif()
 if(MOTIONSTYLE_FUZZ)
   # Everything instrumented for coverage and ASan/UBSan, so the fuzz targets see into the
   # engine and the server; each target links libFuzzer itself.
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined
+                      -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)
 endif()
 if(MOTIONSTYLE_TSAN)

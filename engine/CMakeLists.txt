@@ -41,7 +41,7 @@ if(MOTIONSTYLE_FUZZ)
   add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc
                         ${CMAKE_CURRENT_SOURCE_DIR}/src/durable_file.cc)
   target_include_directories(bvh_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_compile_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_compile_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
   target_link_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(bvh_fuzz PRIVATE Eigen3::Eigen absl::status absl::statusor absl::strings)
 endif()

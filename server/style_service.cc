@@ -544,8 +544,10 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   options.elastic = !config.rigid();
   options.low_latency = config.low_latency();
   options.clean_up_feet = !config.no_foot_cleanup();
-  if (config.max_warp_seconds() < 0 || !std::isfinite(config.max_warp_seconds()))
-    return Invalid("max_warp_seconds must be >= 0 (0: the default of 2 s)");
+  // Bounded before anything is sized by it (a stream on another rig keeps that much past).
+  if (!(config.max_warp_seconds() >= 0 && config.max_warp_seconds() <= kMaxWarpSeconds))
+    return Invalid(absl::StrCat("max_warp_seconds must be in [0, ", kMaxWarpSeconds, "] (0: the default of 2 s), got ",
+                                config.max_warp_seconds()));
   if (config.max_warp_seconds() > 0) options.max_warp_seconds = config.max_warp_seconds();
   options.strength = config.has_strength() || config.strength() != 0 ? config.strength() : 1.0;
   if (!config.source_statistics_style_id().empty()) {

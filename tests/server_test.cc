@@ -390,6 +390,18 @@ TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
     EXPECT_THAT(status.error_message(), HasSubstr("frame 1"));
     EXPECT_THAT(status.error_message(), HasSubstr("finite"));
   }
+  // Found by the request fuzzer: a huge warp cap on another rig sized the rig's history with
+  // an int that overflowed (a heap use-after-free). Bounded now, before anything is sized.
+  for (double warp : {3e301, 60.5, -1.0, std::nan("")}) {
+    v1::StylizeConfig config = ConfigFor(style);
+    config.set_max_warp_seconds(warp);
+    Bvh renamed = source;
+    for (BvhJoint& joint : renamed.joints) joint.name = "mixamorig:" + joint.name;
+    *config.mutable_input_skeleton() = SkeletonProtoFromBvh(renamed);
+    const grpc::Status status = run({ConfigMessage(config), FramesMessage(WireFrames(renamed, 0, 20))});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << warp;
+    EXPECT_THAT(status.error_message(), HasSubstr("max_warp_seconds must be in [0, 60]")) << warp;
+  }
   {
     const grpc::Status status = run({ConfigMessage(ConfigFor("sty_0123456789abcdef"))});
     EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);

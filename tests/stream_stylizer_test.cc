@@ -67,7 +67,7 @@ TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
         options.clean_up_feet = feet;
         options.source_prior = &source_bank;
         options.prior_frames = 1e9;  // the registered source's statistics throughout
-        options.max_warp_seconds = 100;
+        options.max_warp_seconds = kMaxWarpSeconds;  // no cap within this clip
         auto stream = *StreamStylizer::Create(model, {&style}, {1.0}, options);
         const Streamed streamed = StreamClip(*stream, source, chunk);
         const double error = MeanJointPositionError(model.layout, offline.clip, streamed.clip);

@@ -6,7 +6,7 @@
 namespace motionstyle {
 
 RigStream::RigStream(const Model& model, RigOptions options, int keep_frames)
-    : model_(model), options_(std::move(options)), keep_frames_(keep_frames) {}
+    : model_(model), options_(std::move(options)), keep_frames_(std::max(keep_frames, 1)) {}
 
 absl::Status RigStream::CheckRig(const Skeleton& skeleton, double frame_rate, const RigOptions& options) {
   return FindRig(RestClip(skeleton, 1, frame_rate), options).status();

@@ -775,8 +775,9 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   offline.strength = Curve::Constant(options.strength);
   if (auto status = CheckStylizeRequest(model, check, offline); !status.ok()) return status;
   if (!(total > 0)) return absl::InvalidArgumentError("the style weights sum to zero");
-  if (!(options.max_warp_seconds > 0))
-    return absl::InvalidArgumentError(absl::StrCat("max warp must be positive, got ", options.max_warp_seconds, " s"));
+  if (!(options.max_warp_seconds > 0 && options.max_warp_seconds <= kMaxWarpSeconds))
+    return absl::InvalidArgumentError(absl::StrCat("max warp must be in (0, ", kMaxWarpSeconds, "] s, got ",
+                                                   options.max_warp_seconds, " s"));
 
   auto s = std::make_unique<State>();
   // Low latency works on shorter patches: the stream keeps its own re-cut copy of each bank.

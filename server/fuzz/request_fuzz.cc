@@ -17,8 +17,10 @@
 //   CC=clang-14 CXX=clang++-14 cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo \
 //       -DMOTIONSTYLE_FUZZ=ON -DMOTIONSTYLE_BUILD_TESTS=OFF -DMOTIONSTYLE_BUILD_BENCH=OFF
 //   cmake --build build-fuzz -j2 --target request_fuzz
-//   mkdir -p build-fuzz/request-corpus
-//   build-fuzz/server/request_fuzz -max_total_time=60 -rss_limit_mb=2048 build-fuzz/request-corpus
+//   mkdir -p build-fuzz/request-corpus && cp server/fuzz/corpus/* build-fuzz/request-corpus/
+//   build-fuzz/server/request_fuzz -max_total_time=60 -len_control=0 -max_len=4096 -rss_limit_mb=2048 \
+//       build-fuzz/request-corpus
+// server/fuzz/corpus/ keeps the inputs of what it found (each fixed, each with a test).
 #include <fuzzer/FuzzedDataProvider.h>
 
 #include <algorithm>

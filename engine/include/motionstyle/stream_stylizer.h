@@ -38,6 +38,10 @@
 
 namespace motionstyle {
 
+// The largest StreamOptions::max_warp_seconds: what a stream keeps of its past (and so its
+// memory) grows with it.
+inline constexpr double kMaxWarpSeconds = 60;
+
 struct StreamOptions {
   bool elastic = true;
   bool low_latency = false;
@@ -47,7 +51,7 @@ struct StreamOptions {
   bool keep_content = true;
   double content_window_seconds = 1.0;
   double smoothing_frames = 1.0;           // Gaussian sigma; its reach counts in the lookahead
-  double max_warp_seconds = 2.0;           // cap on |output time - source time|
+  double max_warp_seconds = 2.0;           // cap on |output time - source time|, (0, kMaxWarpSeconds]
   // Source statistics prior: a bank whose statistics stand for the source until the
   // stream's own estimate takes over (nullptr: `neutral_prior`'s), and its weight in frames.
   // Its cadence is taken as the source's too.
