@@ -155,6 +155,22 @@ TEST(RigTest, NonHumanoidsAreRefusedNamingTheMissingRoles) {
   EXPECT_NE(std::string(binding.status().message()).find("not a humanoid"), std::string::npos);
 }
 
+// Found by the request fuzzer: a pelvis with a spine, arms and a neck, but legs of one joint
+// each, made the structural fallback read past the end of a leg. Refused, naming the legs.
+TEST(RigTest, LegsOfOneJointAreRefusedNotReadPastTheirEnd) {
+  const std::vector<std::tuple<std::string, int, Vec3>> stubs = {
+      {"a", -1, Vec3(0, 90, 0)},  {"b", 0, Vec3(0, 15, 0)},   {"c", 1, Vec3(0, 20, 0)},
+      {"d", 2, Vec3(0, 10, 0)},   {"e", 3, Vec3(0, 10, 0)},   {"f", 2, Vec3(15, 0, 0)},
+      {"g", 5, Vec3(25, 0, 0)},   {"h", 6, Vec3(25, 0, 0)},   {"i", 2, Vec3(-15, 0, 0)},
+      {"k", 8, Vec3(-25, 0, 0)},  {"l", 9, Vec3(-25, 0, 0)},  {"m", 0, Vec3(9, -5, 0)},
+      {"n", 0, Vec3(-9, -5, 0)},
+  };
+  auto rig = FindRig(Still(stubs));
+  ASSERT_FALSE(rig.ok());
+  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(rig.status().message()).find("left_thigh"), std::string::npos) << rig.status();
+}
+
 std::string WriteText(const std::string& name, const std::string& text) {
   const std::string path = (std::filesystem::temp_directory_path() / name).string();
   std::ofstream(path) << text;

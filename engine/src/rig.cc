@@ -342,6 +342,9 @@ Roles Structural(const Skeleton& s, const Clip& clip) {
   if (neck_chain.size() > 1) At(roles, Role::kHead) = neck_chain[1];
   const std::vector<int> legs[2] = {Chain(s, branches[1]), Chain(s, branches[2])};
   const std::vector<int> arms[2] = {Chain(s, up_branches[1]), Chain(s, up_branches[2])};
+  // A leg is hip, knee and ankle at least (the request fuzzer found a one-joint "leg" read
+  // past its end below); without two, the legs' roles stay unknown and FindRig says so.
+  if (legs[0].size() < 3 || legs[1].size() < 3) return roles;
   // Sides: left x up = forward, with forward the way the feet (or toes) point in frame 0.
   const std::vector<Vec3> pose = PosePositions(s, &clip, 0);
   const Vec3 up = (pose[chest] - pose[pelvis]).normalized();
