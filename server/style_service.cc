@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <memory>
 #include <mutex>
 #include <string_view>
@@ -381,6 +382,44 @@ class StyleServiceImpl::StylizeReactor final
     std::lock_guard<std::mutex> lock(mu_);
     waiting_ = false;
     if (ended_) return;
+    Guarded([&] { ReadDone(ok); });
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    waiting_ = false;
+    if (ended_) return;
+    Guarded([&] { WriteDone(ok); });
+  }
+
+  // A cancelled call (the client, or its deadline) fails the outstanding read or write,
+  // whose reaction ends the stream: no work continues for a client that is gone.
+  void OnCancel() override {}
+
+  void OnDone() override {
+    // gRPC calls this after the last reaction has returned, but that order goes through its
+    // own (uninstrumented) queues: taking the reactions' mutex first makes it visible to
+    // ThreadSanitizer, at the cost of one uncontended lock per stream.
+    { std::lock_guard<std::mutex> lock(mu_); }
+    service_.RemoveStream(this);
+    delete this;
+  }
+
+ private:
+  // Runs a reaction; an exception out of it ends the stream INTERNAL. gRPC's callback API
+  // swallows exceptions, which would leave the stream open, holding its slot, until the
+  // client's deadline (the request fuzzer found one: a mismatch message built from a bad
+  // parent index).
+  template <typename F>
+  void Guarded(F&& reaction) {
+    try {
+      reaction();
+    } catch (const std::exception& e) {
+      End(Status(StatusCode::INTERNAL, absl::StrCat("internal error: ", e.what())));
+    }
+  }
+
+  void ReadDone(bool ok) {
     // This thread's OpenMP regions (the engine parallelises some loops) run on it alone:
     // parallelism comes from the streams.
     omp_set_num_threads(1);
@@ -407,10 +446,7 @@ class StyleServiceImpl::StylizeReactor final
     Write();
   }
 
-  void OnWriteDone(bool ok) override {
-    std::lock_guard<std::mutex> lock(mu_);
-    waiting_ = false;
-    if (ended_) return;
+  void WriteDone(bool ok) {
     if (!ok)
       return End(Status(StatusCode::CANCELLED, context_->IsCancelled() ? "the client cancelled or its deadline passed"
                                                                        : "the client went away"));
@@ -418,20 +454,6 @@ class StyleServiceImpl::StylizeReactor final
     Read();
   }
 
-  // A cancelled call (the client, or its deadline) fails the outstanding read or write,
-  // whose reaction ends the stream: no work continues for a client that is gone.
-  void OnCancel() override {}
-
-  void OnDone() override {
-    // gRPC calls this after the last reaction has returned, but that order goes through its
-    // own (uninstrumented) queues: taking the reactions' mutex first makes it visible to
-    // ThreadSanitizer, at the cost of one uncontended lock per stream.
-    { std::lock_guard<std::mutex> lock(mu_); }
-    service_.RemoveStream(this);
-    delete this;
-  }
-
- private:
   void Open() {
     if (!request_.has_config()) return End(Invalid("the first message must be a config"));
     if (Status opened = service_.OpenStream(request_.config(), &stream_); !opened.ok()) return End(opened);

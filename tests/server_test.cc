@@ -402,6 +402,25 @@ TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
     EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << warp;
     EXPECT_THAT(status.error_message(), HasSubstr("max_warp_seconds must be in [0, 60]")) << warp;
   }
+  // Found by the request fuzzer: a parent index past the joints threw while the mismatch was
+  // described, and gRPC's callback API swallowed the exception: the stream hung, holding its
+  // slot, until the client's deadline. Now it is refused at once.
+  for (int parent : {99, 2}) {  // past the joints; after the joint itself
+    v1::StylizeConfig config = ConfigFor(style);
+    *config.mutable_input_skeleton() = SkeletonProtoFromBvh(source);
+    config.mutable_input_skeleton()->mutable_joints(1)->set_parent(parent);
+    grpc::ClientContext context;
+    context.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    auto stream = stub_->Stylize(&context);
+    stream->Write(ConfigMessage(config));
+    stream->WritesDone();
+    v1::StylizeResponse response;
+    while (stream->Read(&response)) {
+    }
+    const grpc::Status status = stream->Finish();
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << parent << ": " << status.error_message();
+    EXPECT_THAT(status.error_message(), HasSubstr("parent")) << parent;
+  }
   {
     const grpc::Status status = run({ConfigMessage(ConfigFor("sty_0123456789abcdef"))});
     EXPECT_EQ(status.error_code(), grpc::StatusCode::NOT_FOUND);

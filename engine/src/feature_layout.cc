@@ -203,9 +203,14 @@ Vec3 TrajectoryAncestorsOffset(const FeatureLayout& layout) {
 
 std::string DescribeSkeletonMismatch(const FeatureLayout& layout, const Skeleton& skeleton) {
   const Skeleton& want = layout.skeleton;
+  // Any parent index: the skeleton may come from a request not yet checked (the request
+  // fuzzer found one whose parent index lay past the joints).
   auto describe = [](const Skeleton& s, int j) {
     const int p = s.parents[j];
-    return absl::StrCat("'", s.names[j], "' (parent ", p < 0 ? std::string("none") : "'" + s.names[p] + "'", ")");
+    const std::string parent = p < 0                ? std::string("none")
+                               : p < s.num_joints() ? "'" + s.names[p] + "'"
+                                                    : absl::StrCat("index ", p, ", past the joints");
+    return absl::StrCat("'", s.names[j], "' (parent ", parent, ")");
   };
   std::string out;
   const int common = std::min(want.num_joints(), skeleton.num_joints());

@@ -75,7 +75,9 @@ Bvh Example(const char* name) {
 Fixture& TheFixture() {
   static Fixture* fixture = [] {
     auto* f = new Fixture;
-    spdlog::set_level(spdlog::level::off);  // one log line per RPC would drown the fuzzer's output
+    // One log line per RPC would drown the fuzzer's output; MOTIONSTYLE_FUZZ_LOG=1 keeps them,
+    // to see what one input does.
+    if (std::getenv("MOTIONSTYLE_FUZZ_LOG") == nullptr) spdlog::set_level(spdlog::level::off);
     google::protobuf::SetLogHandler(nullptr);  // and protobuf's per refused string
     server::ServerConfig config;
     config.listen = "127.0.0.1:0";
@@ -87,7 +89,9 @@ Fixture& TheFixture() {
     auto started = server::StyleServer::Start(config);
     if (!started.ok()) Die(started.status());
     f->server = *std::move(started);
-    f->stub = v1::StyleService::NewStub(f->server->InProcessChannel());
+    f->stub = v1::StyleService::NewStub(std::getenv("MOTIONSTYLE_FUZZ_TCP") != nullptr
+                                            ? grpc::CreateChannel(f->server->address(), grpc::InsecureChannelCredentials())
+                                            : f->server->InProcessChannel());
     const Bvh layout = DefaultChannelLayout(f->server->model().layout);
     for (const char* name : {"dataset-2_walk_active_001.bvh", "dataset-2_walk_elderly_009.bvh"}) {
       v1::RegisterStyleRequest request;
@@ -217,8 +221,13 @@ void RunStream(const Fixture& f, const std::vector<v1::StylizeRequest>& requests
     while (stream->Read(&response)) {
     }
   });
-  for (const v1::StylizeRequest& request : requests)
+  const bool log = std::getenv("MOTIONSTYLE_FUZZ_LOG") != nullptr;
+  for (const v1::StylizeRequest& request : requests) {
+    if (log)
+      std::fprintf(stderr, "request_fuzz: writing %zu bytes: %s\n", request.ByteSizeLong(),
+                   request.ShortDebugString().substr(0, 300).c_str());
     if (!stream->Write(request)) break;
+  }
   if (cancel) context.TryCancel();
   stream->WritesDone();
   reader.join();
