@@ -27,7 +27,6 @@
 #include <CLI/CLI.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "motionstyle/feature_layout.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/client.h"
 #include "motionstyle/metrics_scrape.h"
@@ -42,10 +41,7 @@ using Seconds = std::chrono::duration<double>;
 // Seconds since `start`.
 double Since(Clock::time_point start) { return Seconds(Clock::now() - start).count(); }
 
-std::string ClipText(const Clip& clip) {
-  auto bvh = BvhFromClip(clip, DefaultChannelLayout(testing::DefaultModelShared()->layout));
-  return bvh.ok() ? FormatBvh(*bvh) : "";
-}
+std::string ClipText(const Clip& clip) { return FormatBvh(testing::ToBvh(clip)); }
 
 // ----------------------------------------------------------------------------------------
 // A client process: `workers` threads, each doing one action after another until `seconds`.

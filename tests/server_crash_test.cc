@@ -14,7 +14,6 @@
 #include <thread>
 #include <vector>
 
-#include "motionstyle/feature_layout.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/client.h"
 #include "server_fixture.h"
@@ -32,11 +31,7 @@ using testing::TempDir;
 constexpr int kStreams = 32;
 constexpr int kRegistrars = 2;
 
-std::string StyleText(const Clip& clip) {
-  auto bvh = BvhFromClip(clip, DefaultChannelLayout(DefaultModelShared()->layout));
-  EXPECT_TRUE(bvh.ok()) << bvh.status();
-  return FormatBvh(*bvh);
-}
+std::string StyleText(const Clip& clip) { return FormatBvh(testing::ToBvh(clip)); }
 
 // Waits up to `seconds` for the server behind `client` to answer its health check.
 bool Serving(Client& client, double seconds) {

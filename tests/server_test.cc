@@ -45,17 +45,12 @@ using testing::DefaultModelShared;
 using testing::SwingClip;
 using testing::TempDir;
 using testing::TestServer;
+using testing::ToBvh;
 
 const Model& TheModel() { return *DefaultModelShared(); }
 const Bvh& Layout() {
   static const Bvh layout = DefaultChannelLayout(TheModel().layout);
   return layout;
-}
-
-Bvh ToBvh(const Clip& clip) {
-  auto bvh = BvhFromClip(clip, Layout());
-  EXPECT_TRUE(bvh.ok()) << bvh.status();
-  return *std::move(bvh);
 }
 
 // Frames [first, first + count) of `clip` as wire frames in the default layout.

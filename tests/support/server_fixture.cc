@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "motionstyle/feature_layout.h"
+
 namespace motionstyle::testing {
 
 const std::shared_ptr<const Model>& DefaultModelShared() {
@@ -77,6 +79,13 @@ Clip SwingClip(const Model& model, int frames, double cadence, double amplitude,
     clip.translation(f, pelvis) = layout.skeleton.offsets[pelvis] + Vec3(0, 2 * std::sin(2 * phase), speed * t);
   }
   return clip;
+}
+
+Bvh ToBvh(const Clip& clip) {
+  static const Bvh layout = DefaultChannelLayout(DefaultModelShared()->layout);
+  auto bvh = BvhFromClip(clip, layout);
+  if (!bvh.ok()) ADD_FAILURE() << bvh.status();
+  return bvh.ok() ? *std::move(bvh) : Bvh();
 }
 
 }  // namespace motionstyle::testing

@@ -7,6 +7,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include "motionstyle/bvh.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/model.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
@@ -53,5 +54,9 @@ class TestServer {
 // joint at the model's reference rotation, legs, arms and spine swinging sinusoidally at
 // `cadence` steps/s with `amplitude` radians, the pelvis moving forward at `speed` units/s.
 Clip SwingClip(const Model& model, int frames, double cadence, double amplitude, double speed = 100);
+
+// `clip` (on the default model's skeleton) as BVH in the model's default channel layout, as
+// a client sends it; fails the test (ADD_FAILURE) when it cannot be.
+Bvh ToBvh(const Clip& clip);
 
 }  // namespace motionstyle::testing
