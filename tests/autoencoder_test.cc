@@ -216,23 +216,46 @@ INSTANTIATE_TEST_SUITE_P(
 // The windowed forms a stream uses: rows of the whole-sequence result from their own windows.
 TEST(AutoencoderTest, WindowsAreRowsOfTheWholeSequence) {
   const AutoencoderWeights w = TestWeights({6, 16, 5, 15}, 7);
+  const WindowKernels kernels(w);
   const RowMatrixXf x = RandomMatrixF(40, 6, 8), z = RandomMatrixF(40, 5, 9);
   const RowMatrixXf encoded = Encode(w, x), decoded = Decode(w, z);
   for (auto [first, count, stride] : {std::array<int, 3>{0, 40, 1}, {0, 1, 1}, {3, 9, 1}, {35, 5, 1},
                                       {0, 10, 4}, {2, 9, 4}, {5, 3, 7}}) {
-    const RowMatrixXf window = EncodeWindow(w, x, first, count, stride);
+    const RowMatrixXf window = EncodeWindow(kernels, x, first, count, stride);
     ASSERT_EQ(window.rows(), count);
     for (int r = 0; r < count; ++r)
       EXPECT_LT((window.row(r) - encoded.row(first + r * stride)).norm(), 1e-5f * encoded.row(first + r * stride).norm() + 1e-6f)
           << "first " << first << " stride " << stride << " row " << r;
   }
-  const RowMatrixXf kernel = DecoderKernel(w);
+  const RowMatrixXf hidden = DecoderHiddenRows(kernels, z);
   for (auto [first, count] : {std::array<int, 2>{0, 40}, {0, 1}, {3, 9}, {35, 5}}) {
-    const RowMatrixXf window = DecodeWindow(w, kernel, z, first, count);
+    const RowMatrixXf window = DecodeWindow(kernels, z, first, count);
     ASSERT_EQ(window.rows(), count);
     EXPECT_LT((window - decoded.middleRows(first, count)).norm(), 1e-5f * decoded.norm()) << "first " << first;
+    EXPECT_EQ(DecodeWindowFromHidden(kernels, hidden, first, count), window) << "first " << first;
   }
-  EXPECT_THROW(EncodeWindow(w, x, 0, 4, 0), std::invalid_argument);
+  EXPECT_THROW(EncodeWindow(kernels, x, 0, 4, 0), std::invalid_argument);
+  EXPECT_THROW(EncodeWindow(kernels, RowMatrixXf(4, 5), 0, 4), std::invalid_argument);
+  EXPECT_THROW(DecoderHiddenRows(kernels, RowMatrixXf(4, 6)), std::invalid_argument);
+}
+
+// The windowed forms' contract: a row is the same bits whatever else is computed with it, so a
+// stream's result cannot depend on how its frames were grouped, nor on rows of other streams.
+// Shapes as the default model's (pose_dim 63 pads to 64 columns, hidden 256, latent 32), and
+// every row count 1-9 so each tail of the kernel's 4-row blocks is taken.
+TEST(AutoencoderTest, WindowRowsAreTheSameBitsHoweverTheyAreGrouped) {
+  const AutoencoderWeights w = TestWeights({63, 256, 32, 15}, 11);
+  const WindowKernels kernels(w);
+  const RowMatrixXf x = RandomMatrixF(30, 63, 12), z = RandomMatrixF(30, 32, 13);
+  const RowMatrixXf all_encoded = EncodeWindow(kernels, x, 0, 30), all_decoded = DecodeWindow(kernels, z, 0, 30);
+  for (int count = 1; count <= 9; ++count)
+    for (int first = 0; first + count <= 30; first += 7) {
+      EXPECT_EQ(EncodeWindow(kernels, x, first, count), all_encoded.middleRows(first, count)) << first << "+" << count;
+      EXPECT_EQ(DecodeWindow(kernels, z, first, count), all_decoded.middleRows(first, count)) << first << "+" << count;
+    }
+  // And they are the autoencoder's rows, to float rounding.
+  EXPECT_LT((all_encoded - Encode(w, x)).norm(), 1e-5f * all_encoded.norm());
+  EXPECT_LT((all_decoded - Decode(w, z)).norm(), 1e-5f * all_decoded.norm());
 }
 
 TEST(AutoencoderTest, EmptySequencesGiveEmptyResults) {

@@ -120,16 +120,17 @@ struct Track {
   long inverse_cursor = 0;   // output frame the inverse time map has reached
 };
 
-// Decoder kernels, prepared once per model (1 MB each) and shared by every stream.
-std::shared_ptr<const RowMatrixXf> SharedDecoderKernel(const Model& model) {
+// The autoencoder's weights laid out for windows (autoencoder.h), prepared once per model
+// (2 MB) and shared by every stream of it.
+std::shared_ptr<const WindowKernels> SharedWindowKernels(const Model& model) {
   static std::mutex mutex;
-  static std::map<std::string, std::weak_ptr<const RowMatrixXf>> cache;
+  static std::map<std::string, std::weak_ptr<const WindowKernels>> cache;
   std::lock_guard<std::mutex> lock(mutex);
   const std::string key = model.id + "@" + std::to_string(reinterpret_cast<std::uintptr_t>(&model));
   if (auto existing = cache[key].lock()) return existing;
-  auto kernel = std::make_shared<const RowMatrixXf>(DecoderKernel(model.weights));
-  cache[key] = kernel;
-  return kernel;
+  auto kernels = std::make_shared<const WindowKernels>(model.weights);
+  cache[key] = kernels;
+  return kernels;
 }
 
 }  // namespace
@@ -138,7 +139,7 @@ struct StreamStylizer::State {
   const Model* model = nullptr;
   const FeatureLayout* layout = nullptr;
   StreamOptions options;
-  std::shared_ptr<const RowMatrixXf> decoder_kernel;
+  std::shared_ptr<const WindowKernels> kernels;
   Mirror mirror;
   int encoder_reach = 7, decoder_reach = 7, smoothing_reach = 3;
   int content_window = 30;
@@ -184,6 +185,7 @@ struct StreamStylizer::State {
   std::vector<Window<double>> track_at;
   long mixed_end = 0;                // mixed output frames [0, mixed_end) exist
   Window<Eigen::RowVectorXf> mixed;  // mixed latent rows
+  Window<Eigen::RowVectorXf> decoder_rows;  // DecoderHiddenRows of each mixed row
   Window<double> mixed_source, mixed_height, mixed_strength;
   Window<Eigen::RowVectorXf> decoded;  // decoded (normalised back) pose rows
   long emitted = 0;                  // output frames made (into the foot clean-up, if on)
@@ -312,7 +314,7 @@ void EncodeAvailable(State& s) {
   // frames not arrived yet are the newest repeated (low latency only).
   const long from = std::max(0L, first - pad);
   const RowMatrixXf context = Context(s.pose, from, ready + pad, guesses);
-  const RowMatrixXf z = EncodeWindow(s.model->weights, context, static_cast<int>(first - from), static_cast<int>(ready - first));
+  const RowMatrixXf z = EncodeWindow(*s.kernels, context, static_cast<int>(first - from), static_cast<int>(ready - first));
   // One latent at a time, each track deciding what it can after each: every decision sees
   // exactly the frames it needs, however the source was split into messages.
   for (int r = 0; r < z.rows(); ++r) {
@@ -340,7 +342,7 @@ void EncodeMirrorMeans(State& s) {
     const RowMatrixXf m = Context(s.mirrored_pose, block_from, block_end + pad, false);
     const int count = static_cast<int>((block_end - s.mirror_next + kMirrorStride - 1) / kMirrorStride);
     const RowMatrixXf z =
-        EncodeWindow(s.model->weights, m, static_cast<int>(s.mirror_next - block_from), count, kMirrorStride);
+        EncodeWindow(*s.kernels, m, static_cast<int>(s.mirror_next - block_from), count, kMirrorStride);
     for (int r = 0; r < count; ++r) {
       const Eigen::RowVectorXd previous =
           s.mirror_prefix.size() ? s.mirror_prefix[s.mirror_prefix.end() - 1] : Eigen::RowVectorXd::Zero(s.sum.size());
@@ -626,16 +628,21 @@ void Mix(State& s) {
   }
 }
 
-// Decodes mixed rows whose decoder window is complete.
+// Decodes mixed rows whose decoder window is complete. A mixed row's decoder hidden row is
+// computed once, when the row is first needed, and kept for the windows that reach it.
 void DecodeAvailable(State& s) {
   const long ready = s.finished ? s.mixed.end() : s.mixed.end() - s.decoder_reach;
   const long first = s.decoded.end();
   if (ready <= first) return;
-  const int pad = s.model->weights.kernel / 2;
+  if (s.decoder_rows.end() < s.mixed.end()) {
+    const RowMatrixXf v = DecoderHiddenRows(*s.kernels, Rows(s.mixed, s.decoder_rows.end(), s.mixed.end(), s.kernels->latent()));
+    for (int r = 0; r < v.rows(); ++r) s.decoder_rows.push_back(v.row(r));
+  }
+  const int pad = s.kernels->kernel() / 2;
   const long from = std::max(0L, first - pad);
-  const RowMatrixXf context = Context(s.mixed, from, ready + pad, !s.finished && s.decoder_reach < pad);
-  const RowMatrixXf y = s.model->normalisation.Undo(DecodeWindow(
-      s.model->weights, *s.decoder_kernel, context, static_cast<int>(first - from), static_cast<int>(ready - first)));
+  const RowMatrixXf context = Context(s.decoder_rows, from, ready + pad, !s.finished && s.decoder_reach < pad);
+  const RowMatrixXf y = s.model->normalisation.Undo(DecodeWindowFromHidden(
+      *s.kernels, context, static_cast<int>(first - from), static_cast<int>(ready - first)));
   for (int r = 0; r < y.rows(); ++r) s.decoded.push_back(y.row(r));
 }
 
@@ -728,7 +735,8 @@ void Trim(State& s) {
     t.seams.DropBefore(oldest_frame / L - 3);
   }
   const long keep_output = s.emitted - 16;
-  s.mixed.DropBefore(keep_output - 16);
+  s.mixed.DropBefore(std::min(keep_output - 16, s.decoder_rows.end()));
+  s.decoder_rows.DropBefore(keep_output - 16);
   s.mixed_source.DropBefore(keep_output);
   s.mixed_height.DropBefore(keep_output);
   s.mixed_strength.DropBefore(keep_output);
@@ -791,7 +799,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->layout = &model.layout;
   s->options = options;
   s->fps = model.layout.frame_rate;
-  s->decoder_kernel = SharedDecoderKernel(model);
+  s->kernels = SharedWindowKernels(model);
   s->mirror = MakeMirror(model.layout);
   const int pad = model.weights.kernel / 2;
   s->encoder_reach = options.low_latency ? std::min(kLowLatencyReach, pad) : pad;
@@ -932,6 +940,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   std::size_t bytes = sizeof(State) + s.recent.rotations.size() * (sizeof(Quat) + sizeof(Vec3));
   bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
   bytes += (s.latent.size() + s.latent_trailing_sum.size() + s.mixed.size()) * latent_row;
+  bytes += s.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
   bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);

@@ -13,6 +13,8 @@
 // OpenMP's count), and each calling thread keeps its scratch buffers from call to call.
 #pragma once
 
+#include <cstddef>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -55,19 +57,53 @@ RowMatrixXf Encode(const AutoencoderWeights& w, const RowMatrixXf& x);
 // callers that need only that (the converter's symmetric mean).
 Eigen::RowVectorXf MeanLatent(const AutoencoderWeights& w, const RowMatrixXf& x, int stride);
 
+// The weights laid out once for the windowed forms below, which a stream calls for the few
+// frames each message makes ready (about 2 MB for the default model; immutable, so one is
+// shared by every stream of a model). Eigen's GEMM would repack the whole weight matrix on
+// every such call.
+//
+// Every row these forms compute is bit-identical whatever the other rows of the call, how many
+// there are and where the row sits among them: each output element is one fixed sequence of
+// multiply-adds (engine/src/row_product.h). So a stream's result does not depend on how its
+// frames were grouped into messages, nor on rows of other streams computed with it. They agree
+// with Encode and Decode (Eigen's GEMM, another summation order) to float rounding.
+class WindowKernels {
+ public:
+  // Throws std::invalid_argument as Encode does for weights that do not fit together.
+  explicit WindowKernels(const AutoencoderWeights& w);
+  ~WindowKernels();
+  WindowKernels(const WindowKernels&) = delete;
+  WindowKernels& operator=(const WindowKernels&) = delete;
+
+  int pose_dim() const;
+  int hidden() const;
+  int latent() const;
+  int kernel() const;
+  std::size_t bytes() const;
+
+  struct Prepared;  // private to the engine (autoencoder.cc)
+  const Prepared& prepared() const { return *prepared_; }
+
+ private:
+  std::unique_ptr<const Prepared> prepared_;
+};
+
 // Rows first, first + stride, ... (count of them) of Encode(w, x), computed from their own
 // windows only (rows outside x count as zero, as in Encode): what a stream needs as frames
 // arrive.
-RowMatrixXf EncodeWindow(const AutoencoderWeights& w, const RowMatrixXf& x, int first, int count, int stride = 1);
+RowMatrixXf EncodeWindow(const WindowKernels& k, const RowMatrixXf& x, int first, int count, int stride = 1);
 
-// The decoder's flipped, transposed kernel (kernel * hidden x pose_dim), prepared once for
-// DecodeWindow.
-RowMatrixXf DecoderKernel(const AutoencoderWeights& w);
+// The decoder's per-frame first step, v = relu((z - b2) W2) - b1 for each row of z (rows x
+// hidden): a row depends on its own latent only, so a stream computes it once per frame.
+RowMatrixXf DecoderHiddenRows(const WindowKernels& k, const RowMatrixXf& z);
 
-// Rows [first, first + count) of Decode(w, z), from their own windows only (rows outside z
-// count as zero, as in Decode), with `kernel` from DecoderKernel(w).
-RowMatrixXf DecodeWindow(const AutoencoderWeights& w, const RowMatrixXf& kernel, const RowMatrixXf& z, int first,
-                         int count);
+// Rows [first, first + count) of Decode(w, z), from their own windows of v = DecoderHiddenRows
+// of z (rows outside v count as zero, as in Decode).
+RowMatrixXf DecodeWindowFromHidden(const WindowKernels& k, const RowMatrixXf& v, int first, int count);
+
+// Rows [first, first + count) of Decode(w, z) from their own windows of z: DecodeWindowFromHidden
+// over DecoderHiddenRows of the latents those windows reach.
+RowMatrixXf DecodeWindow(const WindowKernels& k, const RowMatrixXf& z, int first, int count);
 
 // Decodes latents (frames x latent) to normalised features (frames x pose_dim).
 RowMatrixXf Decode(const AutoencoderWeights& w, const RowMatrixXf& z);
