@@ -45,6 +45,19 @@ if(MOTIONSTYLE_TSAN)
   add_link_options(-fsanitize=thread)
 endif()
 
+# tcmalloc (gperftools' tcmalloc_minimal) under the long-running programs, the server and the
+# client: a stream's messages allocate and free on gRPC's threads, where glibc's malloc cost a
+# sixth of the server's throughput (bench/RESULTS.md, "Capacity"). Off under the sanitizers,
+# which bring their own allocator; MOTIONSTYLE_ALLOCATOR is empty then.
+option(MOTIONSTYLE_TCMALLOC "Link motionstyle-server and motionstyle-client with tcmalloc_minimal" ON)
+set(MOTIONSTYLE_ALLOCATOR "")
+if(MOTIONSTYLE_TCMALLOC AND NOT (MOTIONSTYLE_SANITIZE OR MOTIONSTYLE_TSAN OR MOTIONSTYLE_FUZZ))
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(TCMALLOC REQUIRED IMPORTED_TARGET libtcmalloc_minimal)
+  # Linked even though no symbol is named: it replaces malloc by being there.
+  set(MOTIONSTYLE_ALLOCATOR -Wl,--no-as-needed PkgConfig::TCMALLOC -Wl,--as-needed)
+endif()
+
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(OpenMP REQUIRED)
 find_package(absl REQUIRED)

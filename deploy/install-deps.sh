@@ -18,6 +18,7 @@ build_packages=(
   clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the BVH reader's fuzz target
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
   prometheus-cpp-dev libspdlog-dev
+  libgoogle-perftools-dev  # tcmalloc_minimal under the server and client (CMakeLists.txt says why)
   python3-grpcio python3-protobuf   # the Python client (python/) and its tests
   libjs-three              # three.js, embedded in the pages render --html writes
 )
@@ -27,7 +28,7 @@ test_packages=(
 )
 runtime_packages=(
   libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10 libabsl20220623
-  libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0
+  libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libtcmalloc-minimal4
 )
 
 case "${1:-}" in

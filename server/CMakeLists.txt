@@ -14,7 +14,7 @@ target_link_libraries(motionstyle_service
   PRIVATE absl::time nlohmann_json::nlohmann_json)
 
 add_executable(motionstyle-server ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
-target_link_libraries(motionstyle-server PRIVATE motionstyle_service CLI11::CLI11)
+target_link_libraries(motionstyle-server PRIVATE motionstyle_service CLI11::CLI11 ${MOTIONSTYLE_ALLOCATOR})
 
 # The request path fuzzed in process: bytes -> RegisterStyle calls and Stylize streams on the
 # real service and the bundled model (fuzz/request_fuzz.cc says how to run it).
