@@ -71,6 +71,7 @@ void BM_Stream(benchmark::State& state) {
   }
   state.SetItemsProcessed(frames);
   state.counters["stream_bytes"] = static_cast<double>(stream->MemoryBytes());
+  state.SetLabel(std::string("products on ") + WindowKernels::InstructionSet());
 }
 BENCHMARK(BM_Stream)->ArgsProduct({{1, 8}, {0, 1}, {1, 0}});
 

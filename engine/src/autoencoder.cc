@@ -136,6 +136,7 @@ int WindowKernels::pose_dim() const { return prepared_->pose_dim; }
 int WindowKernels::hidden() const { return prepared_->hidden; }
 int WindowKernels::latent() const { return prepared_->latent; }
 int WindowKernels::kernel() const { return prepared_->kernel; }
+const char* WindowKernels::InstructionSet() { return row_product::InstructionSet(); }
 std::size_t WindowKernels::bytes() const {
   const Prepared& p = *prepared_;
   return p.w1_transposed.bytes() + p.w2_transposed.bytes() + p.w2.bytes() + p.flipped_kernel.bytes();

@@ -1,10 +1,17 @@
 #include "row_product.h"
 
-#include <algorithm>
 #include <stdexcept>
 
-#if defined(__AVX512F__) || (defined(__AVX2__) && defined(__FMA__)) || defined(__SSE2__)
+#if defined(__x86_64__)
 #include <immintrin.h>
+#endif
+
+// With GCC on x86-64 the kernel is compiled for AVX-512 and for AVX2 + FMA as well as for the
+// build's own target, and the widest the CPU has is chosen once at run time: a portable build
+// (MOTIONSTYLE_NATIVE=OFF, the Docker image) would otherwise run the stream's products on
+// SSE2. Other compilers (clang, for the fuzz targets) take the build's target alone.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define MOTIONSTYLE_ROW_PRODUCT_DISPATCH 1
 #endif
 
 namespace motionstyle::row_product {
@@ -12,10 +19,26 @@ namespace {
 
 using Eigen::Index;
 
-// One SIMD register of floats and the four operations the kernel needs. Each instruction set
-// gets the widest register it has; FMA where it exists, multiply then add where it does not
-// (the same for every element of a given build, which is what the contract asks).
+// One SIMD register of floats and the four operations the kernel needs, per instruction set:
+// FMA where it has it, multiply then add where it does not (the same for every element on a
+// given path, which is what the contract asks). The AVX ones are compiled for their target
+// when the CPU is chosen at run time, and only where the build targets them otherwise.
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
+#define MOTIONSTYLE_HAVE_AVX512 1
+#define MOTIONSTYLE_HAVE_AVX2 1
+#else
 #if defined(__AVX512F__)
+#define MOTIONSTYLE_HAVE_AVX512 1
+#endif
+#if defined(__AVX2__) && defined(__FMA__)
+#define MOTIONSTYLE_HAVE_AVX2 1
+#endif
+#endif
+
+#if defined(MOTIONSTYLE_HAVE_AVX512)
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+namespace avx512 {
 struct Lanes {
   using V = __m512;
   static constexpr int kWidth = 16, kRows = 4, kVectors = 4;  // 16 accumulators of 32 registers
@@ -25,7 +48,15 @@ struct Lanes {
   static V MultiplyAdd(V a, V b, V c) { return _mm512_fmadd_ps(a, b, c); }
   static void Store(float* p, V v) { _mm512_storeu_ps(p, v); }
 };
-#elif defined(__AVX2__) && defined(__FMA__)
+#include "row_product_kernel.inc"
+}  // namespace avx512
+#pragma GCC pop_options
+#endif
+
+#if defined(MOTIONSTYLE_HAVE_AVX2)
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+namespace avx2 {
 struct Lanes {
   using V = __m256;
   static constexpr int kWidth = 8, kRows = 4, kVectors = 2;  // 8 accumulators of 16 registers
@@ -35,7 +66,14 @@ struct Lanes {
   static V MultiplyAdd(V a, V b, V c) { return _mm256_fmadd_ps(a, b, c); }
   static void Store(float* p, V v) { _mm256_storeu_ps(p, v); }
 };
-#elif defined(__SSE2__)
+#include "row_product_kernel.inc"
+}  // namespace avx2
+#pragma GCC pop_options
+#endif
+
+// What every x86-64 has (SSE2), or plain C++ elsewhere.
+namespace baseline {
+#if defined(__SSE2__)
 struct Lanes {
   using V = __m128;
   static constexpr int kWidth = 4, kRows = 4, kVectors = 2;
@@ -56,52 +94,41 @@ struct Lanes {
   static void Store(float* p, V v) { *p = v; }
 };
 #endif
+#include "row_product_kernel.inc"
+}  // namespace baseline
 
-static_assert(16 % Lanes::kWidth == 0, "padded columns must hold whole registers");
+using Kernel = void (*)(const float*, Index, Index, const PreparedWeights&, float*, Index);
 
-// Rows [i, i + R) by columns [j, j + C registers) of out: R x C accumulators held in registers
-// over the whole k loop, each b row loaded once for the R rows.
-template <int R, int C>
-void Block(const float* a, Index lda, Index k, const float* b, Index ldb, float* out, Index ldo) {
-  typename Lanes::V acc[R][C];
-  for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) acc[r][c] = Lanes::Zero();
-  for (Index p = 0; p < k; ++p) {
-    typename Lanes::V bv[C];
-    for (int c = 0; c < C; ++c) bv[c] = Lanes::Load(b + p * ldb + c * Lanes::kWidth);
-    for (int r = 0; r < R; ++r) {
-      const typename Lanes::V av = Lanes::Broadcast(a + r * lda + p);
-      for (int c = 0; c < C; ++c) acc[r][c] = Lanes::MultiplyAdd(av, bv[c], acc[r][c]);
-    }
-  }
-  for (int r = 0; r < R; ++r)
-    for (int c = 0; c < C; ++c) Lanes::Store(out + r * ldo + c * Lanes::kWidth, acc[r][c]);
+struct Choice {
+  Kernel kernel;
+  const char* name;
+};
+
+Choice Choose() {
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f")) return {&avx512::Product, "avx512f"};
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return {&avx2::Product, "avx2+fma"};
+#elif defined(MOTIONSTYLE_HAVE_AVX512)
+  return {&avx512::Product, "avx512f"};
+#elif defined(MOTIONSTYLE_HAVE_AVX2)
+  return {&avx2::Product, "avx2+fma"};
+#endif
+  return {&baseline::Product, "baseline"};
 }
 
-// The rows [i, i + R) for every column, the last column block narrower where the padded width
-// is not a multiple of the full block.
-template <int R>
-void RowsBlock(const float* a, Index lda, Index k, const PreparedWeights& b, float* out, Index ldo) {
-  constexpr int kFull = Lanes::kVectors * Lanes::kWidth;
-  const Index n = b.padded_cols();
-  Index j = 0;
-  for (; j + kFull <= n; j += kFull) Block<R, Lanes::kVectors>(a, lda, k, b.data() + j, n, out + j, ldo);
-  for (; j < n; j += Lanes::kWidth) Block<R, 1>(a, lda, k, b.data() + j, n, out + j, ldo);
+const Choice& Chosen() {
+  static const Choice choice = Choose();
+  return choice;
 }
 
 }  // namespace
 
 void RowProduct(const float* a, Index lda, Index m, const PreparedWeights& b, float* out, Index ldo) {
   if (ldo < b.padded_cols()) throw std::invalid_argument("row_product: the output's row stride is smaller than its row");
-  const Index k = b.rows();
-  Index i = 0;
-  for (; i + Lanes::kRows <= m; i += Lanes::kRows) RowsBlock<Lanes::kRows>(a + i * lda, lda, k, b, out + i * ldo, ldo);
-  switch (m - i) {
-    case 3: RowsBlock<3>(a + i * lda, lda, k, b, out + i * ldo, ldo); break;
-    case 2: RowsBlock<2>(a + i * lda, lda, k, b, out + i * ldo, ldo); break;
-    case 1: RowsBlock<1>(a + i * lda, lda, k, b, out + i * ldo, ldo); break;
-    default: break;
-  }
+  Chosen().kernel(a, lda, m, b, out, ldo);
 }
+
+const char* InstructionSet() { return Chosen().name; }
 
 }  // namespace motionstyle::row_product

@@ -80,6 +80,9 @@ class WindowKernels {
   int latent() const;
   int kernel() const;
   std::size_t bytes() const;
+  // The instruction set the windows' products run on in this process: "avx512f", "avx2+fma"
+  // or "baseline" (SSE2 on x86-64), the widest the CPU has where the build allows choosing.
+  static const char* InstructionSet();
 
   struct Prepared;  // private to the engine (autoencoder.cc)
   const Prepared& prepared() const { return *prepared_; }
