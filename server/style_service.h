@@ -28,9 +28,11 @@ namespace motionstyle::server {
 
 // Limits and policy of the service (reported in ModelInfo.limits).
 struct ServiceOptions {
-  // Concurrent Stylize streams; one more is RESOURCE_EXHAUSTED. 64 is the load the issue
-  // sets (64 real-time streams on two cores); each stream costs about 0.5 MB (no thread).
-  int max_streams = 64;
+  // Concurrent Stylize streams; one more is RESOURCE_EXHAUSTED. 256 is what two cores held
+  // at 30 frames/s without an error for 5 minutes, using half a core (bench/RESULTS.md,
+  // "Capacity"; README "Sizing"); each stream costs about 1 MB of the server's memory and no
+  // thread.
+  int max_streams = 256;
   // Frames in one Frames message (more: RESOURCE_EXHAUSTED), about 34 s at 30 frames/s;
   // bounds the work and memory one message can ask for.
   int max_frames_per_message = 1024;

@@ -176,7 +176,7 @@ TEST_F(ServerTest, GetModelInfoDescribesSkeletonLayoutAndLookahead) {
   EXPECT_EQ(info.low_latency_lookahead_frames(), StreamStylizer::Lookahead(TheModel(), low));
   EXPECT_LE(info.lookahead_frames(), 55);
   EXPECT_LE(info.low_latency_lookahead_frames(), 23);
-  EXPECT_EQ(info.limits().max_concurrent_streams(), 64);
+  EXPECT_EQ(info.limits().max_concurrent_streams(), server::ServiceOptions().max_streams);
   EXPECT_EQ(info.limits().min_style_frames(), 16);
   EXPECT_FALSE(info.provenance().empty());
   std::printf("lookahead %d frames, low-latency %d frames\n", info.lookahead_frames(),
