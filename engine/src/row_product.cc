@@ -29,15 +29,16 @@ using Eigen::Index;
 #else
 #if defined(__AVX512F__)
 #define MOTIONSTYLE_HAVE_AVX512 1
-#endif
-#if defined(__AVX2__) && defined(__FMA__)
+#elif defined(__AVX2__) && defined(__FMA__)
 #define MOTIONSTYLE_HAVE_AVX2 1
 #endif
 #endif
 
 #if defined(MOTIONSTYLE_HAVE_AVX512)
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
 #pragma GCC push_options
 #pragma GCC target("avx512f")
+#endif
 namespace avx512 {
 struct Lanes {
   using V = __m512;
@@ -50,12 +51,16 @@ struct Lanes {
 };
 #include "row_product_kernel.inc"
 }  // namespace avx512
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
 #pragma GCC pop_options
+#endif
 #endif
 
 #if defined(MOTIONSTYLE_HAVE_AVX2)
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
+#endif
 namespace avx2 {
 struct Lanes {
   using V = __m256;
@@ -68,7 +73,9 @@ struct Lanes {
 };
 #include "row_product_kernel.inc"
 }  // namespace avx2
+#if defined(MOTIONSTYLE_ROW_PRODUCT_DISPATCH)
 #pragma GCC pop_options
+#endif
 #endif
 
 // What every x86-64 has (SSE2), or plain C++ elsewhere.
