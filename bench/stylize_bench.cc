@@ -129,9 +129,9 @@ void BM_StylizeVariant(benchmark::State& state) {
 }
 BENCHMARK(BM_StylizeVariant)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
 
-// The search alone: ours (one source-by-bank-frame product, then 2 L interpolated entries per
-// candidate and patch) against direct loops over every candidate, bank patch and value
-// (baseline), same choices.
+// The search alone: ours (per patch, one product of its window's rows with the bank's
+// frames, then L interpolated entries per candidate and patch) against direct loops over
+// every candidate, bank patch and value (baseline), same choices.
 struct SearchCase {
   RowMatrixXf whitened;
   StyleBank bank;
@@ -153,7 +153,18 @@ const SearchCase& Case() {
 void BM_SearchSourceBankProducts(benchmark::State& state) {
   OneCore();
   const SearchCase& c = Case();
-  for (auto _ : state) benchmark::DoNotOptimize(MatchElasticPatches(c.whitened, c.bank, c.search));
+  const int N = static_cast<int>(c.whitened.rows());
+  const int reach = c.search.lengths.back() + 1;
+  for (auto _ : state) {
+    // The converter's greedy walk (stream_stylizer.cc AdvanceTrack): each patch searched in
+    // the window of rows its candidates read.
+    int chosen_total = 0;
+    for (int start = 0; start < N - 1; ++chosen_total) {
+      const RowMatrixXf window = c.whitened.middleRows(start, std::min(reach, N - start));
+      start += ChooseElasticPatch(window, 0, c.bank, c.search, 0).source_length;
+    }
+    benchmark::DoNotOptimize(chosen_total);
+  }
 }
 BENCHMARK(BM_SearchSourceBankProducts)->Unit(benchmark::kMillisecond);
 

@@ -105,37 +105,6 @@ TEST(ChooseElasticPatch, PicksTheBestLengthAndPatchWithTheTempoPrior) {
   }
 }
 
-TEST(MatchElasticPatches, PlanCoversTheSourceAndEachChoiceIsTheBest) {
-  const StyleBank bank = RandomBank(80, 8, 8, 6);
-  const RowMatrixXf source = RandomSequence(121, 8, 7);
-  ElasticSearch search;
-  search.lengths = CandidateLengths(8, 0.25, 2);
-  const PatchPlan plan = MatchElasticPatches(source, bank, search);
-  ASSERT_FALSE(plan.patches.empty());
-  int start = 0;
-  for (const PatchChoice& p : plan.patches) {
-    EXPECT_EQ(p.source_start, start);
-    double best = -2;
-    for (int length : search.lengths) {
-      std::vector<double> frames;
-      for (int i = 0; i < 8; ++i) frames.push_back(start + static_cast<double>(i) * length / 8);
-      best = std::max<double>(best, BruteForce(source, frames.data(), bank).similarity);
-    }
-    EXPECT_NEAR(p.similarity, best, 1e-5) << "patch at " << start;
-    start += p.source_length;
-  }
-  EXPECT_GE(start, 120);
-  EXPECT_EQ(plan.seams.size(), plan.patches.size() - 1);
-  // Seam i is the window of the time map from patch i's centre to patch i + 1's.
-  std::vector<double> full_map;
-  for (const PatchChoice& p : plan.patches)
-    for (int i = 0; i < 8; ++i) full_map.push_back(p.source_start + static_cast<double>(i) * p.source_length / 8);
-  for (std::size_t s = 0; s < plan.seams.size(); ++s) {
-    const Brute want = BruteForce(source, full_map.data() + 4 + 8 * s, bank);
-    EXPECT_EQ(plan.seams[s].bank_patch, want.patch) << "seam " << s;
-  }
-}
-
 // A one-frame source: every sample is that frame (no neighbour to interpolate with).
 TEST(MatchWindows, OneFrameSource) {
   const StyleBank bank = RandomBank(20, 4, 5, 8);

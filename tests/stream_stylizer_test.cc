@@ -1,6 +1,7 @@
-// The streaming converter: frame by frame it gives (nearly) what the offline converter gives
-// for the same clip, whatever the message size; its lookahead is what it claims; controls
-// change strength and style mid-stream without jumps; memory stays bounded.
+// The converter's core as a stream: knowing its source's statistics it gives what the offline
+// converter (the same core over the whole clip) gives, to float precision, whatever the
+// message size; its lookahead is what it claims; controls change strength and style
+// mid-stream without jumps; memory stays bounded.
 #include "motionstyle/stream_stylizer.h"
 
 #include <gtest/gtest.h>
@@ -48,13 +49,69 @@ Streamed StreamClip(StreamStylizer& stream, const Clip& source, int chunk) {
   return out;
 }
 
+// Largest differences between two results of one source: root position (cm), joint rotation
+// (radians, over every joint and frame) and source time (seconds).
+struct Difference {
+  double root = 0, rotation = 0, source_time = 0;
+};
+Difference Compare(const Clip& a, const std::vector<double>& a_time, const Clip& b, const std::vector<double>& b_time,
+                   int root_joint) {
+  Difference d;
+  for (int f = 0; f < std::min(a.num_frames, b.num_frames); ++f) {
+    d.root = std::max(d.root, (a.translation(f, root_joint) - b.translation(f, root_joint)).norm());
+    for (int j = 0; j < a.num_joints(); ++j)
+      d.rotation = std::max(d.rotation, a.rotation(f, j).angularDistance(b.rotation(f, j)));
+    d.source_time = std::max(d.source_time, std::abs(a_time[f] - b_time[f]));
+  }
+  return d;
+}
+
+// The stream's own causal choices off (content term, smoothing, foot clean-up): what is left
+// is the one core, so a stream given the clip's statistics from its first frame is the
+// offline result up to float rounding (the offline encoder's product groups rows
+// differently), for 1- and 8-frame messages.
+void ExpectStreamIsOffline(const Model& model, const Clip& source, const StyleBank& style) {
+  const SourceStatistics known = *SourceStatisticsOf(model, source);
+  StylizeOptions offline_options;
+  offline_options.keep_content = false;
+  offline_options.smoothing_frames = 0;
+  offline_options.clean_up_feet = false;
+  const StylizedClip offline = *Stylize(model, source, {{&style, Curve::Constant(1)}}, offline_options);
+  for (int chunk : {1, 8}) {
+    StreamOptions options;
+    options.keep_content = false;
+    options.smoothing_frames = 0;
+    options.clean_up_feet = false;
+    options.known_source = &known;
+    options.max_warp_seconds = kMaxWarpSeconds;  // no cap within this clip
+    auto stream = *StreamStylizer::Create(model, {&style}, {1.0}, options);
+    const Streamed streamed = StreamClip(*stream, source, chunk);
+    ASSERT_EQ(streamed.clip.num_frames, offline.clip.num_frames);
+    const Difference d =
+        Compare(streamed.clip, streamed.source_time, offline.clip, offline.source_time, model.layout.trajectory_joint);
+    std::printf("%d-frame messages, %d frames: largest difference to offline: root %.2g cm, rotation %.2g rad, "
+                "source time %.2g s\n", chunk, streamed.clip.num_frames, d.root, d.rotation, d.source_time);
+    EXPECT_LE(d.root, 1e-3);
+    EXPECT_LE(d.rotation, 1e-4);
+    EXPECT_LE(d.source_time, 1e-9);
+  }
+}
+
+TEST(StreamStylizerRealData, KnownStatisticsGiveTheOfflineResultToFloatPrecision) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model model = *LoadModel(DefaultModelPath());
+  const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
+  ExpectStreamIsOffline(model, testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh"),
+                        *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh")));
+}
+
 TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const Model model = *LoadModel(DefaultModelPath());
   const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
   const Clip source = testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh");
   const StyleBank style = *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
-  const StyleBank source_bank = *BuildStyleBank(model, source);
+  const SourceStatistics known = *SourceStatisticsOf(model, source);
   for (bool content : {false, true})
     for (bool feet : {false, true}) {
       StylizeOptions offline_options;
@@ -65,8 +122,7 @@ TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
         StreamOptions options;
         options.keep_content = content;
         options.clean_up_feet = feet;
-        options.source_prior = &source_bank;
-        options.prior_frames = 1e9;  // the registered source's statistics throughout
+        options.known_source = &known;
         options.max_warp_seconds = kMaxWarpSeconds;  // no cap within this clip
         auto stream = *StreamStylizer::Create(model, {&style}, {1.0}, options);
         const Streamed streamed = StreamClip(*stream, source, chunk);
@@ -76,8 +132,8 @@ TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
                     content ? "on" : "off", feet ? "on" : "off", chunk, streamed.clip.num_frames,
                     offline.clip.num_frames, error, streamed.worst_wait, stream->Lookahead());
         EXPECT_EQ(streamed.clip.num_frames, offline.clip.num_frames);
-        // Same statistics, cadence and choices: what differs is the shorter smoothing reach and,
-        // with the content term, its trailing rather than centred average; with the foot
+        // One core, the same statistics: what differs is the stream's shorter smoothing reach
+        // and, with the content term, its trailing rather than centred average; with the foot
         // clean-up, its floor and anchors read within the stream's lookahead.
         EXPECT_LE(error, content ? 3.0 : feet ? 1.0 : 0.5);
         // Frames arrive `chunk` at a time, so an output frame can wait for the rest of its message.
@@ -177,6 +233,10 @@ TEST_F(SyntheticStream, LookaheadsMeetTheirBoundsAndAreHonoured) {
       EXPECT_LE(out.worst_wait, stream->Lookahead());
       EXPECT_GT(out.clip.num_frames, 200);
     }
+}
+
+TEST_F(SyntheticStream, KnownStatisticsGiveTheOfflineResultToFloatPrecision) {
+  ExpectStreamIsOffline(model, Walk(1.6, 300, 0.4), *BuildStyleBank(model, Walk(2.2)));
 }
 
 TEST_F(SyntheticStream, MessageSizeDoesNotChangeTheResult) {

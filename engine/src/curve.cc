@@ -15,8 +15,9 @@ Curve Curve::Ramp(double from, double to, double start, double duration) {
 
 double Curve::At(double seconds) const {
   if (knots_.empty()) return 0;
-  if (seconds <= knots_.front().first) return knots_.front().second;
+  // At a step (two knots at one time) the value after it.
   if (seconds >= knots_.back().first) return knots_.back().second;
+  if (seconds <= knots_.front().first) return knots_.front().second;
   const auto after = std::upper_bound(knots_.begin(), knots_.end(), seconds,
                                       [](double t, const std::pair<double, double>& k) { return t < k.first; });
   const auto before = after - 1;

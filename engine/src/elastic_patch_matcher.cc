@@ -183,31 +183,4 @@ std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::ve
   return MatchWindowsWith(products, whitened, frames, bank);
 }
 
-PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search) {
-  const int L = bank.patch_frames;
-  const double last = static_cast<double>(whitened_source.rows() - 1);
-  PatchPlan plan;
-  SourceBankProducts products(whitened_source, bank);
-  std::vector<double> full_map;  // the map before it is cut at the source's end
-  for (int start = 0; plan.patches.empty() || start < last;) {
-    const double target_end = search.target_length * static_cast<double>(plan.patches.size() + 1);
-    const PatchChoice choice = ChooseElasticPatchWith(products, whitened_source, start, bank, search, target_end);
-    plan.patches.push_back(choice);
-    for (int i = 0; i < L; ++i) full_map.push_back(start + static_cast<double>(i) * choice.source_length / L);
-    start += choice.source_length;
-  }
-
-  // Seams, all at once: windows of the time map from one patch centre to the next.
-  const int seams = static_cast<int>(plan.patches.size()) - 1;
-  if (seams > 0) {
-    const std::vector<double> seam_frames(full_map.begin() + L / 2, full_map.begin() + L / 2 + static_cast<long>(seams) * L);
-    plan.seams = MatchWindowsWith(products, whitened_source, seam_frames, bank);
-  }
-  for (double f : full_map) {
-    if (f > last + 1e-9) break;
-    plan.time_map.source_frame.push_back(f);
-  }
-  return plan;
-}
-
 }  // namespace motionstyle

@@ -21,7 +21,10 @@ Features DecodeFeatures(const Model& model, const RowMatrixXf& latent, const Fea
 }
 
 Clip ClipLike(const Model& model, const Features& features, const Clip& like) {
-  Clip clip = ToClip(model.layout, features);
+  return ClipLike(model, ToClip(model.layout, features), like);
+}
+
+Clip ClipLike(const Model& model, Clip clip, const Clip& like) {
   if (!SameFrameRate(like.frame_rate, clip.frame_rate)) clip = Resample(clip, like.frame_rate);
   // Keep the user's proportions: rotations carry the motion, offsets stay theirs.
   const int t = model.layout.trajectory_joint;

@@ -6,6 +6,7 @@
 #include <limits>
 #include <map>
 #include <mutex>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "motionstyle/elastic_patch_matcher.h"
@@ -63,7 +64,8 @@ int WindowReach(int longest, int L) { return static_cast<int>(std::ceil((L - 1.0
 // The smoothing filter's reach in a stream: one standard deviation (offline takes three),
 // since every frame of reach is a frame of lookahead; none in low-latency mode.
 int SmoothingReach(const StreamOptions& o) {
-  return o.low_latency || o.smoothing_frames <= 0 ? 0 : static_cast<int>(std::ceil(o.smoothing_frames));
+  if (o.low_latency || o.smoothing_frames <= 0) return 0;
+  return static_cast<int>(std::ceil((o.whole_clip ? 3 : 1) * o.smoothing_frames));
 }
 
 // The foot clean-up's options: low latency smooths no correction (it would wait for it).
@@ -86,16 +88,6 @@ std::vector<int> TrackLengths(const StreamOptions& o, int L, double fps) {
 }
 
 
-// A value ramping linearly in source time from `from` (at `start`) to `to` (at `end`).
-struct Ramp {
-  double from = 1, to = 1, start = 0, end = 0;
-  double At(double t) const {
-    if (t >= end) return to;
-    if (t <= start) return from;
-    return Lerp(from, to, (t - start) / (end - start));
-  }
-};
-
 // One style's patch plan and output on its own time base (output frames of this style).
 struct Track {
   const StyleBank* bank = nullptr;
@@ -112,12 +104,14 @@ struct Track {
   // mean when the content term is on), root height, source frame shown.
   Window<Eigen::RowVectorXf> latent;
   Window<double> height;
+  Window<double> speed;      // the style frames' speed over ground (RootMode::kStyleStride)
   Window<double> source_frame;
   long final_end = 0;        // output frames [0, final_end) are final
   // Trailing sum over the last `content_window` coloured rows (for the slow part).
   Window<Eigen::RowVectorXf> coloured;
   Eigen::RowVectorXf coloured_sum;
   long inverse_cursor = 0;   // output frame the inverse time map has reached
+  bool content_centred = false;  // a whole clip's: CentreContent has run
 };
 
 // The autoencoder's weights laid out for windows (autoencoder.h), prepared once per model
@@ -151,6 +145,7 @@ struct StreamStylizer::State {
   Window<Eigen::RowVectorXf> pose;   // features
   Window<Eigen::RowVectorXf> mirrored_pose;
   Window<double> x, z, heading, height;
+  Window<double> distance;           // travelled along the root's path on the ground
   Window<Eigen::RowVectorXf> latent;
   Eigen::RowVectorXf previous_pose;  // exp-maps of the last frame, for continuity
   Eigen::RowVectorXf previous_mirrored_pose;
@@ -163,6 +158,9 @@ struct StreamStylizer::State {
   Eigen::RowVectorXd sum;
   Eigen::MatrixXd sum_outer;
   long counted = 0;
+  // The source's statistics when known: from Create (known_source) or, for a whole clip, read
+  // at Finish; then no prior and no running estimate.
+  std::optional<SourceStatistics> known;
   LatentStatistics statistics;
   long statistics_at = -1;           // `counted` when statistics were last decomposed
   // Prefix sums of the mirrored stream's latents at every kMirrorStride-th frame (entry i is
@@ -177,8 +175,8 @@ struct StreamStylizer::State {
 
   std::vector<std::unique_ptr<StyleBank>> owned_banks;  // low latency: banks re-cut to 8 frames
   std::vector<Track> tracks;
-  std::vector<Ramp> weights;
-  Ramp strength;
+  std::vector<Curve> weights;        // over source seconds
+  Curve strength;
 
   // Mixer, by source frame: the output frame that shows it, and each track's own.
   Window<double> output_at;
@@ -186,9 +184,12 @@ struct StreamStylizer::State {
   long mixed_end = 0;                // mixed output frames [0, mixed_end) exist
   Window<Eigen::RowVectorXf> mixed;  // mixed latent rows
   Window<Eigen::RowVectorXf> decoder_rows;  // DecoderHiddenRows of each mixed row
-  Window<double> mixed_source, mixed_height, mixed_strength;
+  Window<double> mixed_source, mixed_height, mixed_strength, mixed_speed;
   Window<Eigen::RowVectorXf> decoded;  // decoded (normalised back) pose rows
   long emitted = 0;                  // output frames made (into the foot clean-up, if on)
+  // RootMode::kStyleStride: distance travelled so far, and the source frame it has reached.
+  double travelled = 0;
+  long distance_cursor = 0;
   long frames_in = 0;
 
   // Output side: the foot clean-up holds made frames for its lookahead; their source times
@@ -242,6 +243,8 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
     double h = HeadingOf(layout, folded.rotation(f, t));
     if (s.frames_in + f > 0) h = s.previous_heading + std::remainder(h - s.previous_heading, 2 * M_PI);
     s.previous_heading = h;
+    const long i = s.frames_in + f;
+    s.distance.push_back(i == 0 ? 0.0 : s.distance[i - 1] + std::hypot(p.x() - s.x[i - 1], p.z() - s.z[i - 1]));
     s.x.push_back(p.x());
     s.z.push_back(p.z());
     s.height.push_back(p.dot(kUp));
@@ -254,7 +257,7 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
   recent.translations.insert(recent.translations.end(), frames.translations.begin(), frames.translations.end());
   recent.num_frames += frames.num_frames;
   const int keep = static_cast<int>(kCadenceWindowSeconds * s.fps);
-  if (recent.num_frames > 2 * keep) {
+  if (!s.options.whole_clip && recent.num_frames > 2 * keep) {
     const std::size_t drop = static_cast<std::size_t>(recent.num_frames - keep) * recent.num_joints();
     recent.rotations.erase(recent.rotations.begin(), recent.rotations.begin() + drop);
     recent.translations.erase(recent.translations.begin(), recent.translations.begin() + drop);
@@ -354,6 +357,7 @@ void EncodeMirrorMeans(State& s) {
 
 // Whitening statistics: the prior counted as prior_frames frames, plus every frame so far.
 const LatentStatistics& CurrentStatistics(State& s) {
+  if (s.known) return s.known->whitening;
   if (s.statistics_at == s.counted) return s.statistics;
   const double n0 = s.options.prior_frames, n = static_cast<double>(s.counted);
   const Eigen::RowVectorXd mean = (n0 * s.prior_mean + s.sum) / (n0 + n);
@@ -380,6 +384,7 @@ void AdvanceTrack(State& s, Track& track) {
   const int L = bank.patch_frames;
   const long latents = s.latent.end();
   const int latent_width = static_cast<int>(bank.whitened.cols());
+  if (s.options.whole_clip && !s.known) return;  // decisions wait for the whole clip's statistics
   while (!track.complete) {
     const long start = track.next_start;
     // The last frame a candidate window reads: its L-th sample, (L - 1) / L of the longest
@@ -411,10 +416,12 @@ void AdvanceTrack(State& s, Track& track) {
       search.lengths = {best};
     }
     double target_length = 0;
-    // The source's cadence: a registered source's own, else read from the last seconds.
-    const bool known = s.options.source_prior != nullptr && s.options.source_prior->cadence > 0;
+    // The source's cadence: a known or registered source's own, else read from the last seconds.
+    const bool registered = s.options.source_prior != nullptr && s.options.source_prior->cadence > 0;
     if (s.options.elastic && s.options.tempo_weight > 0 && bank.cadence > 0) {
-      const double source_cadence = known ? s.options.source_prior->cadence : RecentCadence(s, start + longest + s.encoder_reach);
+      const double source_cadence = s.known      ? s.known->cadence
+                                    : registered ? s.options.source_prior->cadence
+                                                 : RecentCadence(s, start + longest + s.encoder_reach);
       target_length = TempoTargetLength(L, track.lengths, bank.cadence, source_cadence);
     }
     // Without a prior (too little source yet, or no gait) the target follows the choices, so
@@ -466,7 +473,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
     }
     const int main_frame = bank.patch_start[p.bank_patch] + i;
     Eigen::RowVectorXf row = bank.whitened.row(main_frame);
-    double h = bank.height[main_frame];
+    double h = bank.height[main_frame], v = bank.speed[main_frame];
     if (s.options.low_latency) {
       // Cross-fade from where the previous match would have continued in the style clip.
       if (k >= 1 && i < L / 2) {
@@ -477,6 +484,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
           const float w = static_cast<float>((i + 0.5) / (L / 2.0));
           row = w * row + (1 - w) * bank.whitened.row(continued);
           h = w * h + (1 - w) * bank.height[continued];
+          v = w * v + (1 - w) * bank.speed[continued];
         }
       }
     } else {
@@ -487,11 +495,13 @@ void FinalizeTrackFrames(State& s, Track& track) {
         const float w = static_cast<float>(SeamWeight(i, L));
         row = w * row + (1 - w) * bank.whitened.row(seam_frame);
         h = w * h + (1 - w) * bank.height[seam_frame];
+        v = w * v + (1 - w) * bank.speed[seam_frame];
       }
     }
     Eigen::RowVectorXf coloured = row * bank.statistics.colour + bank.statistics.mean;
-    if (s.options.keep_content) {
-      // Replace the style's slow part (trailing average) by its mean.
+    if (s.options.keep_content && !s.options.whole_clip) {
+      // Replace the style's slow part (trailing average) by its mean (a whole clip's, centred,
+      // in CentreContent).
       track.coloured.push_back(coloured);
       track.coloured_sum += coloured;
       if (static_cast<long>(track.coloured.size()) > s.content_window) {
@@ -502,9 +512,26 @@ void FinalizeTrackFrames(State& s, Track& track) {
     }
     track.latent.push_back(coloured);
     track.height.push_back(h);
+    track.speed.push_back(v);
     track.source_frame.push_back(source);
   }
   track.final_end = std::max(track.final_end, final_end);
+}
+
+// A whole clip's content term on a complete track: its slow part (a centred moving average
+// of its rows, shorter at the ends) replaced by the style's mean, once.
+void CentreContent(const State& s, Track& track) {
+  if (!s.options.keep_content || !s.options.whole_clip || !track.complete || track.content_centred) return;
+  track.content_centred = true;
+  const long first = track.latent.begin(), n = track.latent.end() - first, w = s.content_window;
+  if (n == 0) return;
+  const Eigen::RowVectorXf& mean = track.bank->statistics.mean;
+  std::vector<Eigen::RowVectorXf> prefix(n + 1, Eigen::RowVectorXf::Zero(mean.size()));
+  for (long i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + track.latent[first + i];
+  for (long i = 0; i < n; ++i) {
+    const long a = std::max(0L, i - w / 2), b = std::min(n, i - w / 2 + w);
+    track.latent[first + i] += mean - (prefix[b] - prefix[a]) / static_cast<float>(b - a);
+  }
 }
 
 // Source time (frames) every track has final output for.
@@ -543,11 +570,20 @@ double ValueAt(const Window<double>& w, double at) {
 // The source's slow latent component at source frame f: trailing average minus the
 // symmetric (source and mirror) mean.
 Eigen::RowVectorXf SlowComponent(const State& s, long f) {
+  if (s.options.whole_clip) {
+    // Centred, as every frame is there: rows [a, b) around f, shorter at the clip's ends.
+    const long a = std::max(0L, f - s.content_window / 2);
+    const long b = std::min(s.latent.end(), f - s.content_window / 2 + s.content_window);
+    Eigen::RowVectorXf sum = s.latent_trailing_sum[b - 1];
+    if (a > 0) sum -= s.latent_trailing_sum[a - 1];
+    return sum / static_cast<float>(b - a) - s.known->symmetric_mean;
+  }
   const long last = std::min(f, s.latent_trailing_sum.end() - 1);
   const long first = std::max(s.latent_trailing_sum.begin(), last - s.content_window);
   Eigen::RowVectorXf average = (s.latent_trailing_sum[last] - s.latent_trailing_sum[first]) /
                                static_cast<float>(std::max(1L, last - first));
   if (last == first) average = s.latent[last];
+  if (s.known) return average - s.known->symmetric_mean;
   // The symmetric mean as of kSymmetricDelay frames back, where the mirrored stream's
   // latents are always computed already, so the result does not depend on how the frames
   // were split into messages; the symmetric prior counts as prior_frames frames.
@@ -614,16 +650,18 @@ void Mix(State& s) {
     const std::vector<double> w = NormalisedWeights(s, seconds);
     Eigen::RowVectorXf styled = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
                                                        : Eigen::RowVectorXf::Zero(width);
-    double h = 0;
+    double h = 0, v = 0;
     for (long i = 0; i < n; ++i) {
       const double u = ValueAt(s.track_at[i], source);
       styled += static_cast<float>(w[i]) * RowAt(s.tracks[i].latent, u);
       h += w[i] * ValueAt(s.tracks[i].height, u);
+      v += w[i] * ValueAt(s.tracks[i].speed, u);
     }
     s.mixed.push_back(static_cast<float>(1 - a) * RowAt(s.latent, source) + static_cast<float>(a) * styled);
     s.mixed_height.push_back((1 - a) * ValueAt(s.height, source) + a * h);
     s.mixed_source.push_back(source);
     s.mixed_strength.push_back(a);
+    s.mixed_speed.push_back(v);
     ++s.mixed_end;
   }
 }
@@ -644,6 +682,25 @@ void DecodeAvailable(State& s) {
   const RowMatrixXf y = s.model->normalisation.Undo(DecodeWindowFromHidden(
       *s.kernels, context, static_cast<int>(first - from), static_cast<int>(ready - first)));
   for (int r = 0; r < y.rows(); ++r) s.decoded.push_back(y.row(r));
+}
+
+// RootMode::kStyleStride: the source frame whose point on the path the root of output frame
+// t has reached, advancing at the mix of the source's step and the style's speed (whole
+// clips only: every mixed frame exists). Called once per output frame, in order.
+double StrideFrame(State& s, long t) {
+  const double d = s.travelled;
+  while (s.distance_cursor + 1 < s.distance.end() && s.distance[s.distance_cursor + 1] < d) ++s.distance_cursor;
+  const long i = s.distance_cursor;
+  double frame = static_cast<double>(i);
+  if (i + 1 < s.distance.end() && d > s.distance[i]) {
+    const double span = s.distance[i + 1] - s.distance[i];
+    frame = span > 0 ? i + std::min(1.0, (d - s.distance[i]) / span) : i + 1.0;
+  }
+  const double a = s.mixed_strength[t];
+  const double source_step =
+      t + 1 < s.mixed_source.end() ? ValueAt(s.distance, s.mixed_source[t + 1]) - ValueAt(s.distance, s.mixed_source[t]) : 0;
+  s.travelled += (1 - a) * source_step + a * s.mixed_speed[t];
+  return frame;
 }
 
 // Emits every output frame whose smoothing window is decoded.
@@ -669,11 +726,13 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
       pose = (1 - a) * pose + a * (smooth / static_cast<float>(total));
     }
     const double source = s.mixed_source[t];
+    const double root_frame = s.options.root == RootMode::kStyleStride ? StrideFrame(s, t) : source;
     StreamFrame frame;
     frame.source_time = source / s.fps;
+    frame.strength = s.mixed_strength[t];
     frame.rotations.assign(J, Quat::Identity());
     frame.translations = layout.skeleton.offsets;
-    const double heading = ValueAt(s.heading, source);
+    const double heading = ValueAt(s.heading, root_frame);
     const Quat heading_rotation = QuatFromAxisAngle(kUp, heading);
     for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) {
       const int j = layout.rotating_joints[i];
@@ -681,7 +740,7 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
       if (j == tj) q = heading_rotation * q;
       frame.rotations[j] = q.normalized();
     }
-    const Vec3 p(ValueAt(s.x, source), s.mixed_height[t], ValueAt(s.z, source));
+    const Vec3 p(ValueAt(s.x, root_frame), s.mixed_height[t], ValueAt(s.z, root_frame));
     frame.translations[tj] = p - offset;
     if (!s.feet) {
       out->push_back(std::move(frame));
@@ -715,6 +774,7 @@ void Trim(State& s) {
     s.z.DropBefore(oldest_needed);
     s.heading.DropBefore(oldest_needed);
     s.height.DropBefore(oldest_needed);
+    s.distance.DropBefore(std::min(oldest_needed, s.distance_cursor));
     s.latent.DropBefore(oldest_needed);
     s.latent_trailing_sum.DropBefore(oldest_needed);
     s.mirror_prefix.DropBefore(oldest_needed / kMirrorStride - 1);
@@ -727,6 +787,7 @@ void Trim(State& s) {
     if (oldest_frame > 0) {
       t.latent.DropBefore(oldest_frame);
       t.height.DropBefore(oldest_frame);
+      t.speed.DropBefore(oldest_frame);
       t.source_frame.DropBefore(oldest_frame);
       t.inverse_cursor = std::max(t.inverse_cursor, t.source_frame.begin());
     }
@@ -740,6 +801,7 @@ void Trim(State& s) {
   s.mixed_source.DropBefore(keep_output);
   s.mixed_height.DropBefore(keep_output);
   s.mixed_strength.DropBefore(keep_output);
+  s.mixed_speed.DropBefore(keep_output);
   s.decoded.DropBefore(keep_output);
 }
 
@@ -748,6 +810,7 @@ void Run(State& s, std::vector<StreamFrame>* out) {
   for (Track& t : s.tracks) {
     AdvanceTrack(s, t);  // a finished source lets the last patches be decided
     FinalizeTrackFrames(s, t);
+    CentreContent(s, t);
   }
   Mix(s);
   DecodeAvailable(s);
@@ -755,7 +818,35 @@ void Run(State& s, std::vector<StreamFrame>* out) {
   Trim(s);
 }
 
+// A clip's statistics from the running sums of its latents (the mean and covariance as
+// FitLatentStatistics has them) and its mirror's mean latent.
+SourceStatistics FromSums(const Eigen::RowVectorXd& sum, const Eigen::MatrixXd& sum_outer, long frames,
+                          const Eigen::RowVectorXd& mirror_mean, double cadence) {
+  const double n = static_cast<double>(frames);
+  const Eigen::RowVectorXd mean = sum / n;
+  SourceStatistics out;
+  out.whitening = LatentStatisticsFromMoments(mean, sum_outer / n - mean.transpose() * mean);
+  out.symmetric_mean = (0.5 * (mean + mirror_mean)).cast<float>();
+  out.cadence = cadence;
+  return out;
+}
+
 }  // namespace
+
+absl::StatusOr<SourceStatistics> SourceStatisticsOf(const Model& model, const Clip& source) {
+  const FeatureLayout& layout = model.layout;
+  std::optional<Clip> resampled;
+  if (!SameFrameRate(source.frame_rate, layout.frame_rate)) resampled = Resample(source, layout.frame_rate);
+  const Clip& clip = resampled ? *resampled : source;
+  auto features = ToFeatures(layout, clip);
+  if (!features.ok()) return features.status();
+  auto mirrored = ToFeatures(layout, MirrorClip(MakeMirror(layout), layout, clip));
+  if (!mirrored.ok()) return mirrored.status();
+  const Eigen::MatrixXd z = EncodeFeatures(model, *features).cast<double>();
+  const Eigen::RowVectorXd mirror_mean =
+      MeanLatent(model.weights, model.normalisation.Apply(mirrored->pose), kMirrorStride).cast<double>();
+  return FromSums(z.colwise().sum(), z.transpose() * z, z.rows(), mirror_mean, Cadence(layout, clip));
+}
 
 StreamStylizer::StreamStylizer(std::unique_ptr<State> state) : state_(std::move(state)) {}
 StreamStylizer::~StreamStylizer() = default;
@@ -766,12 +857,20 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
                                                                        const StreamOptions& options) {
   if (weights.size() != styles.size())
     return absl::InvalidArgumentError(absl::StrCat("expected ", styles.size(), " weights (one per style), got ", weights.size()));
-  std::vector<WeightedStyle> check;
+  std::vector<WeightedStyle> weighted;
   double total = 0;
   for (std::size_t i = 0; i < styles.size(); ++i) {
-    check.push_back({styles[i], Curve::Constant(weights[i])});
+    weighted.push_back({styles[i], Curve::Constant(weights[i])});
     total += weights[i];
   }
+  if (!styles.empty() && !(total > 0)) return absl::InvalidArgumentError("the style weights sum to zero");
+  return Create(model, weighted, Curve::Constant(options.strength), options);
+}
+
+absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Model& model,
+                                                                       const std::vector<WeightedStyle>& weighted,
+                                                                       const Curve& strength,
+                                                                       const StreamOptions& options) {
   StylizeOptions offline;
   offline.elastic = options.elastic;
   offline.stretch_range = options.stretch_range;
@@ -780,12 +879,15 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   offline.keep_content = options.keep_content;
   offline.content_window_seconds = options.content_window_seconds;
   offline.smoothing_frames = options.smoothing_frames;
-  offline.strength = Curve::Constant(options.strength);
-  if (auto status = CheckStylizeRequest(model, check, offline); !status.ok()) return status;
-  if (!(total > 0)) return absl::InvalidArgumentError("the style weights sum to zero");
-  if (!(options.max_warp_seconds > 0 && options.max_warp_seconds <= kMaxWarpSeconds))
+  offline.strength = strength;
+  if (auto status = CheckStylizeRequest(model, weighted, offline); !status.ok()) return status;
+  if (!options.whole_clip && !(options.max_warp_seconds > 0 && options.max_warp_seconds <= kMaxWarpSeconds))
     return absl::InvalidArgumentError(absl::StrCat("max warp must be in (0, ", kMaxWarpSeconds, "] s, got ",
                                                    options.max_warp_seconds, " s"));
+  if (options.root == RootMode::kStyleStride && !options.whole_clip)
+    return absl::InvalidArgumentError("the style-stride root needs the whole clip (offline stylize), not a stream");
+  std::vector<const StyleBank*> styles;
+  for (const WeightedStyle& w : weighted) styles.push_back(w.bank);
 
   auto s = std::make_unique<State>();
   // Low latency works on shorter patches: the stream keeps its own re-cut copy of each bank.
@@ -806,7 +908,8 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->decoder_reach = s->encoder_reach;
   s->smoothing_reach = SmoothingReach(options);
   s->content_window = FramesIn(options.content_window_seconds, s->fps);
-  s->max_warp_frames = options.max_warp_seconds * s->fps;
+  s->max_warp_frames = options.whole_clip ? INFINITY : options.max_warp_seconds * s->fps;
+  if (options.known_source) s->known = *options.known_source;
   const int latent = model.weights.w2.rows();
   s->sum = Eigen::RowVectorXd::Zero(latent);
   s->sum_outer = Eigen::MatrixXd::Zero(latent, latent);
@@ -819,9 +922,10 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->prior_mean = prior.mean.cast<double>();
   const Eigen::MatrixXd colour = prior.colour.cast<double>();
   s->prior_second = colour * colour + s->prior_mean.transpose() * s->prior_mean;
-  s->strength = {options.strength, options.strength, 0, 0};
+  s->strength = strength;
   if (options.clean_up_feet)
-    s->feet = std::make_unique<FootCleaner>(model.layout, FeetOptions(options), FootLookahead(options));
+    s->feet = std::make_unique<FootCleaner>(model.layout, FeetOptions(options),
+                                            options.whole_clip ? FootCleaner::kWholeClip : FootLookahead(options));
   s->recent = RestClip(model.layout.skeleton, 0, s->fps);
   for (std::size_t i = 0; i < styles.size(); ++i) {
     Track t;
@@ -829,7 +933,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     t.lengths = TrackLengths(options, styles[i]->patch_frames, s->fps);
     t.coloured_sum = Eigen::RowVectorXf::Zero(latent);
     s->tracks.push_back(std::move(t));
-    s->weights.push_back({weights[i], weights[i], 0, 0});
+    s->weights.push_back(weighted[i].weight);
     s->track_at.emplace_back();
   }
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
@@ -840,7 +944,7 @@ absl::Status StreamStylizer::Push(const Clip& frames, std::vector<StreamFrame>* 
   if (s.finished) return absl::FailedPreconditionError("the stream has finished");
   if (frames.num_frames == 0) return absl::OkStatus();
   if (auto status = AppendFrames(s, frames); !status.ok()) return status;
-  Run(s, out);
+  if (!s.options.whole_clip) Run(s, out);
   return absl::OkStatus();
 }
 
@@ -851,6 +955,12 @@ void StreamStylizer::Finish(std::vector<StreamFrame>* out) {
     return;
   }
   s.finished = true;
+  if (s.options.whole_clip && !s.known) {
+    EncodeAvailable(s);  // every latent and the mirror's mean; no decision yet
+    const Eigen::RowVectorXd mirror_mean =
+        s.mirror_prefix[s.mirror_prefix.end() - 1] / static_cast<double>(s.mirror_prefix.end());
+    s.known = FromSums(s.sum, s.sum_outer, s.counted, mirror_mean, Cadence(*s.layout, s.recent));
+  }
   Run(s, out);
 }
 
@@ -860,7 +970,7 @@ absl::Status StreamStylizer::SetStrength(double strength, double over_seconds) {
   if (!(over_seconds >= 0)) return absl::InvalidArgumentError("a ramp duration must be >= 0");
   State& s = *state_;
   const double now = static_cast<double>(s.frames_in) / s.fps;
-  s.strength = {s.strength.At(now), strength, now, now + over_seconds};
+  s.strength = Curve::Ramp(s.strength.At(now), strength, now, over_seconds);
   return absl::OkStatus();
 }
 
@@ -876,7 +986,7 @@ absl::Status StreamStylizer::SetWeights(const std::vector<double>& weights, doub
   if (!(total > 0)) return absl::InvalidArgumentError("the weights sum to zero");
   if (!(over_seconds >= 0)) return absl::InvalidArgumentError("a ramp duration must be >= 0");
   const double now = static_cast<double>(s.frames_in) / s.fps;
-  for (std::size_t i = 0; i < weights.size(); ++i) s.weights[i] = {s.weights[i].At(now), weights[i], now, now + over_seconds};
+  for (std::size_t i = 0; i < weights.size(); ++i) s.weights[i] = Curve::Ramp(s.weights[i].At(now), weights[i], now, over_seconds);
   return absl::OkStatus();
 }
 
@@ -895,7 +1005,7 @@ int StreamStylizer::AddStyle(const StyleBank* bank) {
   t.origin = t.next_start = std::max(s.output_at.end() - 1, 0L);
   t.target_end = static_cast<double>(t.next_start);
   s.tracks.push_back(std::move(t));
-  s.weights.push_back({0, 0, 0, 0});
+  s.weights.push_back(Curve::Constant(0));
   s.track_at.emplace_back(s.output_at.end());
   return static_cast<int>(s.tracks.size()) - 1;
 }

@@ -32,7 +32,7 @@ struct ElasticSearch {
 // |k * step| <= range * L (range 0 gives the rigid {L}).
 std::vector<int> CandidateLengths(int patch_frames, double range, int step);
 
-// What both converters (stylizer.h, stream_stylizer.h) search with, so they cannot drift:
+// What the converter (stream_stylizer.h, which Stylize runs over a whole clip) searches with:
 // the candidate lengths for patch length L, CandidateLengths with a step of
 // `stretch_step_seconds` (in frames, at least 1) when elastic, else the rigid {L};
 std::vector<int> ConverterLengths(int patch_frames, bool elastic, double stretch_range, double stretch_step_seconds,
@@ -51,26 +51,6 @@ struct PatchChoice {
   int bank_patch = 0;     // index into StyleBank::patch_start
   float similarity = 0;   // cosine similarity of the chosen pair
 };
-
-// The source time (in source frames) of every output frame of a plan of L-frame patches.
-struct TimeMap {
-  std::vector<double> source_frame;
-};
-
-struct PatchPlan {
-  std::vector<PatchChoice> patches;
-  // Seam patches: the i-th runs from the centre of patch i to the centre of patch i + 1 in
-  // output time (output frames i*L + L/2 ... + L - 1) and is matched rigidly along the time map.
-  std::vector<PatchChoice> seams;
-  TimeMap time_map;  // one entry per output frame, none past the source's last frame
-};
-
-// Searches `whitened_source` (frames x latent, at least one frame) against `bank`
-// exhaustively: for each patch in turn every candidate length against every bank patch,
-// greedy in source order. The arithmetic is one product of the source's rows with the bank's
-// frames (in row blocks of at most 8 MiB); a candidate's similarity with a patch is then a
-// sum of L interpolated entries of it. Wide banks are scored in parallel chunks (OpenMP).
-PatchPlan MatchElasticPatches(const RowMatrixXf& whitened_source, const StyleBank& bank, const ElasticSearch& search);
 
 // One greedy step: the best candidate length and bank patch for a patch whose window starts
 // at row `start` of `whitened`, all candidates against the whole bank. The

@@ -22,6 +22,8 @@ Features DecodeFeatures(const Model& model, const RowMatrixXf& latent, const Fea
 
 // The clip rebuilt from features on `like`'s skeleton (its proportions) and frame rate.
 Clip ClipLike(const Model& model, const Features& features, const Clip& like);
+// The same for a clip on the model's skeleton at the model's frame rate.
+Clip ClipLike(const Model& model, Clip clip, const Clip& like);
 
 // Encode then decode `clip`: what the model keeps of it, root trajectory unchanged.
 absl::StatusOr<Clip> ReconstructClip(const Model& model, const Clip& clip);

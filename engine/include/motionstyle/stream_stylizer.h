@@ -1,28 +1,31 @@
-// The style converter for a live stream: frames go in one (or a few) at a time and stylised
-// frames come out as soon as the algorithm allows, each with the source time it shows.
-// Strength, blend weights and transitions can change mid-stream. No gRPC here: the server
-// is a thin layer over this class.
+// The style converter's one core: frames go in one (or a few) at a time and stylised frames
+// come out as soon as the algorithm allows, each with the source time it shows. Strength,
+// blend weights and transitions can change mid-stream. No gRPC here: the server is a thin
+// layer over this class, and the offline Stylize (stylizer.h) is this class run over a whole
+// clip (`StreamOptions::whole_clip`), so the two cannot drift apart.
 //
-// How it differs from the offline Stylize (stylizer.h), and why:
-// - Source statistics. The offline converter whitens with the whole clip's statistics, which
-//   a stream does not have yet. A stream starts from a prior (the statistics of a clip the
-//   caller registered beforehand, else of a neutral walk, else the first style's) and moves to its own running
+// What a live stream does that the whole clip does not need, and why:
+// - Source statistics. Offline whitens with the whole clip's statistics, which a stream does
+//   not have yet. A stream starts from a prior (the statistics of a clip the caller registered
+//   beforehand, else of a neutral walk, else the first style's) and moves to its own running
 //   estimate: mean and covariance are the prior counted as `prior_frames` frames plus every
-//   frame seen so far, re-decomposed once per patch. With the source's own clip as the prior
-//   and the same frames, the result is close to the offline one (see tests/stream_stylizer_test.cc).
-// - The content term uses a trailing (causal) moving average instead of a centred one, and
-//   the symmetric mean is the running mean of the stream and of its mirror.
-// - The foot clean-up reads contacts within a lookahead of its own (`foot_lookahead_frames`
-//   of output): a contact longer than that is anchored nearer its start than offline.
+//   frame seen so far, re-decomposed once per patch. Given the source's statistics in advance
+//   (`known_source`) a stream gives the offline result to float precision, for any message
+//   size (tests/stream_stylizer_test.cc).
 // - Elastic timing changes the output's duration; in an endless stream that drift would grow
 //   without bound, so the accumulated warp (output time - source time) is capped at
-//   `max_warp_seconds`: candidates that would pass it are not considered.
+//   `max_warp_seconds`: candidates that would pass it are not considered. Offline has no cap.
+// - The foot clean-up reads contacts within a lookahead of its own (`foot_lookahead_frames`
+//   of output): a contact longer than that is anchored nearer its start than offline, which
+//   reads whole contacts.
 // - A low-latency mode trades quality for a lookahead <= 23 frames (15 without the foot
 //   clean-up; 55 and 48 by default): 8-frame patches with
 //   lengths {6, 8, 10} (banks of other patch lengths are re-cut for the stream, ~0.7 MB per
 //   10 s style), no seam search (each patch cross-fades from the continuation of the
 //   previous match in the style clip instead, which needs no future frames), and the encoder
 //   and decoder see at most 2 future frames (the rest are the last known frame repeated).
+// Both read the content term as a trailing (causal) moving average, and smooth within one
+// standard deviation: every frame of reach is a frame of lookahead.
 #pragma once
 
 #include <memory>
@@ -32,6 +35,7 @@
 #include "absl/status/statusor.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/curve.h"
+#include "motionstyle/latent_statistics.h"
 #include "motionstyle/model.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
@@ -41,6 +45,18 @@ namespace motionstyle {
 // The largest StreamOptions::max_warp_seconds: what a stream keeps of its past (and so its
 // memory) grows with it.
 inline constexpr double kMaxWarpSeconds = 60;
+
+// What the converter whitens with when the source is known in advance: the statistics of a
+// whole clip (SourceStatisticsOf), or what `whole_clip` reads at Finish.
+struct SourceStatistics {
+  LatentStatistics whitening;          // of the clip's latents
+  Eigen::RowVectorXf symmetric_mean;   // mean of the clip's and its mirror's mean latents
+  double cadence = 0;                  // gait.h Cadence of the clip; 0: no clear gait
+};
+
+// The whole clip's statistics, as a whole-clip converter reads them (its mirror's mean from
+// every 4th frame). INVALID_ARGUMENT for a clip the model cannot read.
+absl::StatusOr<SourceStatistics> SourceStatisticsOf(const Model& model, const Clip& clip);
 
 struct StreamOptions {
   bool elastic = true;
@@ -73,6 +89,16 @@ struct StreamOptions {
   bool clean_up_feet = true;
   FootCleanupOptions feet;
   int foot_lookahead_frames = 6;
+  // Where the root travels (stylizer.h); RootMode::kStyleStride needs `whole_clip` (the
+  // style's stride can run ahead of the frames a stream has).
+  RootMode root = RootMode::kSourceTime;
+  // The source's statistics known in advance: whitening, symmetric mean and cadence are these
+  // from the first frame on (no prior, no running estimate). Must outlive the stylizer.
+  const SourceStatistics* known_source = nullptr;
+  // Offline, what Stylize runs: nothing is final before Finish, which reads the source's
+  // statistics from the whole clip (as SourceStatisticsOf); the warp is not capped
+  // (max_warp_seconds is not read) and the foot clean-up reads whole contacts.
+  bool whole_clip = false;
 };
 
 // One output frame: the pose on the model's skeleton (local rotations and translations,
@@ -81,6 +107,7 @@ struct StreamFrame {
   std::vector<Quat> rotations;
   std::vector<Vec3> translations;
   double source_time = 0;
+  double strength = 1;  // the strength it was made at (the foot clean-up's weight)
 };
 
 class StreamStylizer {
@@ -91,6 +118,11 @@ class StreamStylizer {
                                                                 std::vector<const StyleBank*> styles,
                                                                 std::vector<double> weights,
                                                                 const StreamOptions& options);
+  // The same with each style's weight and the strength as curves over source time (seconds),
+  // as Stylize takes them; `options.strength` is not read.
+  static absl::StatusOr<std::unique_ptr<StreamStylizer>> Create(const Model& model,
+                                                                const std::vector<WeightedStyle>& styles,
+                                                                const Curve& strength, const StreamOptions& options);
   ~StreamStylizer();
 
   // Appends source frames (a clip on the model's skeleton at the model's frame rate; its

@@ -13,6 +13,10 @@
 // taken uniformly along the integral of that rate. So a transition from style A to style B,
 // or from the source to a style, changes tempo gradually, the output stays continuous, and
 // strength 0 is the source frame for frame.
+//
+// One implementation: Stylize runs the converter's core (stream_stylizer.h, the stream's own
+// code) over the whole clip, with the whole clip's statistics, then cleans the feet on the
+// source's proportions.
 #pragma once
 
 #include <vector>
