@@ -21,6 +21,8 @@ struct BestMatch {
   int patch = 0;
 };
 
+}  // namespace
+
 // Dot products of source rows with every bank frame, G = source x bank.whitened^T, computed
 // in row blocks as the search reaches them. A window sampled at fractional source frames
 // has, with any bank patch, the dot product sum_i (1 - a_i) G[f_i, p + i] + a_i G[f_i + 1, p + i]
@@ -49,6 +51,8 @@ class SourceBankProducts {
   RowMatrixXf g_;
   int first_ = 0, rows_ = 0;
 };
+
+namespace {
 
 // For each window of L rows of `sequence` sampled at frames[r * L .. r * L + L), the most
 // similar bank patch by cosine similarity. Sampling follows SampleRows.
@@ -171,16 +175,26 @@ RowMatrixXf SampleRows(const RowMatrixXf& sequence, const double* source_frames,
   return out;
 }
 
+PatchSearch::PatchSearch(const RowMatrixXf& whitened, const StyleBank& bank)
+    : whitened_(whitened), bank_(bank), products_(std::make_unique<SourceBankProducts>(whitened, bank)) {}
+PatchSearch::~PatchSearch() = default;
+
+PatchChoice PatchSearch::Choose(int start, const ElasticSearch& search, double target_end) {
+  return ChooseElasticPatchWith(*products_, whitened_, start, bank_, search, target_end);
+}
+
+std::vector<PatchChoice> PatchSearch::MatchWindows(const std::vector<double>& frames) {
+  return MatchWindowsWith(*products_, whitened_, frames, bank_);
+}
+
 PatchChoice ChooseElasticPatch(const RowMatrixXf& whitened, int start, const StyleBank& bank,
                                const ElasticSearch& search, double target_end) {
-  SourceBankProducts products(whitened, bank);
-  return ChooseElasticPatchWith(products, whitened, start, bank, search, target_end);
+  return PatchSearch(whitened, bank).Choose(start, search, target_end);
 }
 
 std::vector<PatchChoice> MatchWindows(const RowMatrixXf& whitened, const std::vector<double>& frames,
                                       const StyleBank& bank) {
-  SourceBankProducts products(whitened, bank);
-  return MatchWindowsWith(products, whitened, frames, bank);
+  return PatchSearch(whitened, bank).MatchWindows(frames);
 }
 
 }  // namespace motionstyle

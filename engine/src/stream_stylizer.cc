@@ -112,6 +112,7 @@ struct Track {
   Eigen::RowVectorXf coloured_sum;
   long inverse_cursor = 0;   // output frame the inverse time map has reached
   bool content_centred = false;  // a whole clip's: CentreContent has run
+  std::unique_ptr<PatchSearch> search;  // a whole clip's: over State::whitened
 };
 
 // The autoencoder's weights laid out for windows (autoencoder.h), prepared once per model
@@ -161,6 +162,7 @@ struct StreamStylizer::State {
   // The source's statistics when known: from Create (known_source) or, for a whole clip, read
   // at Finish; then no prior and no running estimate.
   std::optional<SourceStatistics> known;
+  RowMatrixXf whitened;              // a whole clip's latents, whitened once with `known`
   LatentStatistics statistics;
   long statistics_at = -1;           // `counted` when statistics were last decomposed
   // Prefix sums of the mirrored stream's latents at every kMirrorStride-th frame (entry i is
@@ -225,20 +227,23 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
 
   auto features = ToFeatures(layout, frames, s.previous_pose);
   if (!features.ok()) return features.status();
-  auto mirrored_features = ToFeatures(layout, MirrorClip(s.mirror, layout, frames), s.previous_mirrored_pose);
-  if (!mirrored_features.ok()) return mirrored_features.status();
   const int last = frames.num_frames - 1;
   s.previous_pose = features->pose.row(last);
-  s.previous_mirrored_pose = mirrored_features->pose.row(last);
   // Stored normalised: the encoder's zero padding is zero in normalised units.
   const RowMatrixXf pose = s.model->normalisation.Apply(features->pose);
-  const RowMatrixXf mirrored_pose = s.model->normalisation.Apply(mirrored_features->pose);
+  // The mirror serves the content term's symmetric mean only.
+  if (s.options.keep_content) {
+    auto mirrored = ToFeatures(layout, MirrorClip(s.mirror, layout, frames), s.previous_mirrored_pose);
+    if (!mirrored.ok()) return mirrored.status();
+    s.previous_mirrored_pose = mirrored->pose.row(last);
+    const RowMatrixXf mirrored_pose = s.model->normalisation.Apply(mirrored->pose);
+    for (int f = 0; f < frames.num_frames; ++f) s.mirrored_pose.push_back(mirrored_pose.row(f));
+  }
   const Clip folded = FoldTrajectoryAncestors(layout, frames);
   const Vec3 offset = TrajectoryAncestorsOffset(layout);
   const int t = layout.trajectory_joint;
   for (int f = 0; f < frames.num_frames; ++f) {
     s.pose.push_back(pose.row(f));
-    s.mirrored_pose.push_back(mirrored_pose.row(f));
     const Vec3 p = offset + folded.translation(f, t);
     double h = HeadingOf(layout, folded.rotation(f, t));
     if (s.frames_in + f > 0) h = s.previous_heading + std::remainder(h - s.previous_heading, 2 * M_PI);
@@ -397,9 +402,9 @@ void AdvanceTrack(State& s, Track& track) {
       break;
     }
     // The window this patch reads, whitened with the statistics so far.
+    // The window this patch reads, whitened with the statistics so far (a whole clip's
+    // source is whitened once, and its products with the bank are shared: track.search).
     const LatentStatistics& stats = CurrentStatistics(s);
-    const long window_end = std::min(latents, start + longest + 1);
-    const RowMatrixXf whitened = Whiten(stats, Rows(s.latent, start, window_end, latent_width));
     // Candidates that keep the accumulated warp within bounds.
     const long k = track.patches.end();
     ElasticSearch search;
@@ -429,7 +434,14 @@ void AdvanceTrack(State& s, Track& track) {
     track.target_end += target_length;
     search.target_length = target_length;
     search.tempo_weight = s.options.tempo_weight;
-    PatchChoice choice = ChooseElasticPatch(whitened, 0, bank, search, track.target_end - start);
+    PatchChoice choice;
+    if (track.search) {
+      choice = track.search->Choose(static_cast<int>(start), search, track.target_end);
+    } else {
+      const long window_end = std::min(latents, start + longest + 1);
+      const RowMatrixXf whitened = Whiten(stats, Rows(s.latent, start, window_end, latent_width));
+      choice = ChooseElasticPatch(whitened, 0, bank, search, track.target_end - start);
+    }
     choice.source_start = static_cast<int>(start);
     track.patches.push_back(choice);
     track.next_start = start + choice.source_length;
@@ -441,6 +453,10 @@ void AdvanceTrack(State& s, Track& track) {
         const int o = L / 2 + j;  // output offset from the start of patch k - 1
         const PatchChoice& p = o < L ? track.patches[k - 1] : track.patches[k];
         frames[j] = p.source_start + static_cast<double>(o < L ? o : o - L) * p.source_length / L;
+      }
+      if (track.search) {
+        track.seams.push_back(track.search->MatchWindows(frames).front());
+        continue;
       }
       const long from = static_cast<long>(std::floor(frames.front()));
       const long to = std::min(latents, static_cast<long>(std::ceil(frames.back())) + 2);
@@ -958,8 +974,11 @@ void StreamStylizer::Finish(std::vector<StreamFrame>* out) {
   if (s.options.whole_clip && !s.known) {
     EncodeAvailable(s);  // every latent and the mirror's mean; no decision yet
     const Eigen::RowVectorXd mirror_mean =
-        s.mirror_prefix[s.mirror_prefix.end() - 1] / static_cast<double>(s.mirror_prefix.end());
+        s.mirror_prefix.size() ? (s.mirror_prefix[s.mirror_prefix.end() - 1] / static_cast<double>(s.mirror_prefix.end())).eval()
+                               : (s.sum / static_cast<double>(s.counted)).eval();  // no content term: not read
     s.known = FromSums(s.sum, s.sum_outer, s.counted, mirror_mean, Cadence(*s.layout, s.recent));
+    s.whitened = Whiten(s.known->whitening, Rows(s.latent, 0, s.latent.end(), s.kernels->latent()));
+    for (Track& t : s.tracks) t.search = std::make_unique<PatchSearch>(s.whitened, *t.bank);
   }
   Run(s, out);
 }

@@ -6,6 +6,7 @@
 // ends. The chosen lengths are therefore a time warp of the source (the "time map").
 #pragma once
 
+#include <memory>
 #include <vector>
 
 #include "motionstyle/autoencoder.h"
@@ -50,6 +51,25 @@ struct PatchChoice {
   int source_length = 0;  // frames it spans (one of the candidate lengths)
   int bank_patch = 0;     // index into StyleBank::patch_start
   float similarity = 0;   // cosine similarity of the chosen pair
+};
+
+class SourceBankProducts;  // elastic_patch_matcher.cc
+
+// The search over one whitened source that stays as it is (a whole clip's, whitened once):
+// its products with the bank are computed once, in row blocks as the choices reach them,
+// and shared by every patch and seam choice. `whitened` and `bank` must outlive it.
+// ChooseElasticPatch and MatchWindows below are one choice on a PatchSearch of their own.
+class PatchSearch {
+ public:
+  PatchSearch(const RowMatrixXf& whitened, const StyleBank& bank);
+  ~PatchSearch();
+  PatchChoice Choose(int start, const ElasticSearch& search, double target_end);
+  std::vector<PatchChoice> MatchWindows(const std::vector<double>& frames);
+
+ private:
+  const RowMatrixXf& whitened_;
+  const StyleBank& bank_;
+  std::unique_ptr<SourceBankProducts> products_;
 };
 
 // One greedy step: the best candidate length and bank patch for a patch whose window starts
