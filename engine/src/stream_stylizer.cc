@@ -116,15 +116,23 @@ struct Track {
 };
 
 // The autoencoder's weights laid out for windows (autoencoder.h), prepared once per model
-// (2 MB) and shared by every stream of it.
+// (2 MB) and shared by every stream of it. A model with an id (its file's checksum, which
+// names its exact weights) keeps its layout while the process runs, so that offline calls,
+// each with a short-lived converter, do not lay the weights out again (3 % of a 300-frame
+// Stylize); a model without one keeps it while a stream of it lives.
 std::shared_ptr<const WindowKernels> SharedWindowKernels(const Model& model) {
   static std::mutex mutex;
-  static std::map<std::string, std::weak_ptr<const WindowKernels>> cache;
+  static std::map<std::string, std::shared_ptr<const WindowKernels>> by_id;
+  static std::map<const Model*, std::weak_ptr<const WindowKernels>> by_address;
   std::lock_guard<std::mutex> lock(mutex);
-  const std::string key = model.id + "@" + std::to_string(reinterpret_cast<std::uintptr_t>(&model));
-  if (auto existing = cache[key].lock()) return existing;
+  if (!model.id.empty()) {
+    std::shared_ptr<const WindowKernels>& kernels = by_id[model.id];
+    if (!kernels) kernels = std::make_shared<const WindowKernels>(model.weights);
+    return kernels;
+  }
+  if (auto existing = by_address[&model].lock()) return existing;
   auto kernels = std::make_shared<const WindowKernels>(model.weights);
-  cache[key] = kernels;
+  by_address[&model] = kernels;
   return kernels;
 }
 
