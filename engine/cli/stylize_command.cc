@@ -4,10 +4,12 @@
 
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "cli_support.h"
 #include "commands.h"
+#include "motionstyle/body_mask.h"
 #include "motionstyle/durable_file.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
@@ -57,7 +59,7 @@ void AddStylizeCommand(CLI::App& app) {
   struct Args {
     std::string source, out, model, transition_to, at = "0", over = "1.5", strength = "1", root = "source",
                 time_map;
-    std::vector<std::string> styles;
+    std::vector<std::string> styles, parts;
     std::vector<double> weights;
     bool rigid = false, no_content = false, no_feet = false;
     StylizeOptions options;
@@ -67,6 +69,12 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_option("--source", args->source, "Source BVH on any humanoid rig (the content to keep; the output is on its rig)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--style", args->styles, "Style BVH on any humanoid rig; repeat for a blend")->required()->check(CLI::ExistingFile);
   cmd->add_option("--weights", args->weights, "Blend weights, one per --style (e.g. 0.7,0.3)")->delimiter(',');
+  cmd->add_option("--parts", args->parts,
+                  "Body parts of each --style, in order (e.g. --style A --parts lower-body --style B --parts "
+                  "upper-body): a comma-separated union of " +
+                      absl::StrJoin(BodyPartNames(), ", ") +
+                      " and the model's joint names; joints outside every style's parts keep the source's "
+                      "motion (its reconstruction)");
   cmd->add_option("--strength", args->strength, "0..1, or a curve of seconds:value knots such as 0:0,2:1")
       ->capture_default_str();
   cmd->add_option("--transition-to", args->transition_to, "Style BVH to move to during the clip")
@@ -98,6 +106,9 @@ void AddStylizeCommand(CLI::App& app) {
     if (!args->weights.empty() && args->weights.size() != args->styles.size())
       Fail("--weights: expected " + std::to_string(args->styles.size()) + " values (one per --style), got " +
            std::to_string(args->weights.size()));
+    if (!args->parts.empty() && args->parts.size() != args->styles.size())
+      Fail("--parts: expected " + std::to_string(args->styles.size()) + " (one per --style, in order), got " +
+           std::to_string(args->parts.size()));
     const Model model = LoadModelOrExit(args->model);
     Bvh layout;
     const Clip source = LoadClipOrExit(args->source, &layout);
@@ -118,7 +129,14 @@ void AddStylizeCommand(CLI::App& app) {
     const double at = ParseSeconds(args->at, "--at"), over = ParseSeconds(args->over, "--over");
     for (std::size_t i = 0; i < args->styles.size(); ++i) {
       const double w = args->weights.empty() ? 1.0 : args->weights[i];
-      styles.push_back({&banks[i], args->transition_to.empty() ? Curve::Constant(w) : Curve::Ramp(w, 0, at, over)});
+      BodyMask mask;
+      if (!args->parts.empty()) {
+        auto made = MakeBodyMask(model, args->parts[i]);
+        if (!made.ok()) Fail("--parts " + args->parts[i] + ": " + std::string(made.status().message()));
+        mask = *std::move(made);
+      }
+      styles.push_back({&banks[i], args->transition_to.empty() ? Curve::Constant(w) : Curve::Ramp(w, 0, at, over),
+                        std::move(mask)});
     }
     if (!args->transition_to.empty()) styles.push_back({&banks.back(), Curve::Ramp(0, 1, at, over)});
     auto result = Stylize(model, ToModelRig(rig, source), styles, options);

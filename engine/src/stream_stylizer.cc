@@ -20,6 +20,14 @@
 namespace motionstyle {
 namespace {
 
+// A body mask per pose channel (three per rotating joint).
+Eigen::RowVectorXf ChannelMask(const FeatureLayout& layout, const BodyMask& mask) {
+  Eigen::RowVectorXf out(layout.pose_dim());
+  for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i)
+    out.segment<3>(3 * i).setConstant(mask.at(layout.rotating_joints[i]));
+  return out;
+}
+
 // Reaches in low-latency mode: the encoder and decoder see this many future frames.
 constexpr int kLowLatencyReach = 2;
 constexpr int kLowLatencyPatch = 8;
@@ -112,6 +120,10 @@ struct Track {
   Eigen::RowVectorXf coloured_sum;
   long inverse_cursor = 0;   // output frame the inverse time map has reached
   bool content_centred = false;  // a whole clip's: CentreContent has run
+  // Body mask per pose channel (1 everywhere without one), and its share of the gait: how
+  // much of the timing, height and stride the style decides (the legs' mean weight).
+  Eigen::RowVectorXf channel_mask;
+  double gait = 1;
   std::unique_ptr<PatchSearch> search;  // a whole clip's: over State::whitened
 };
 
@@ -192,9 +204,25 @@ struct StreamStylizer::State {
   Window<double> output_at;
   std::vector<Window<double>> track_at;
   long mixed_end = 0;                // mixed output frames [0, mixed_end) exist
-  Window<Eigen::RowVectorXf> mixed;  // mixed latent rows
-  Window<Eigen::RowVectorXf> decoder_rows;  // DecoderHiddenRows of each mixed row
+  // Latent rows to decode, one per output frame, with the DecoderHiddenRows of each (computed
+  // once): the mix alone; with body masks one layer per track (its own mix with the source),
+  // decoded apart and combined per joint with the source's reconstruction.
+  struct Layer {
+    Window<Eigen::RowVectorXf> mixed, decoder_rows;
+  };
+  std::vector<Layer> layers;
+  bool masked = false;
+  // With masks: the source's reconstruction at its own rate (decoded over its own latents,
+  // not over the time-warped rows of an output layer), by source frame, for the joints
+  // outside every mask at each output frame's source time.
+  Window<Eigen::RowVectorXf> source_hidden, source_decoded;
+  // Per output frame: source frame, root height, the styles' strength on the gait (the
+  // strength, times the legs' share with masks: the foot clean-up's and stride's weight),
+  // the styles' speed over ground.
   Window<double> mixed_source, mixed_height, mixed_strength, mixed_speed;
+  // With masks, per decoded row: the strength times each channel's share of style (the
+  // smoothing's weight, so joints outside every mask stay the source's reconstruction).
+  Window<Eigen::RowVectorXf> decoded_share;
   Window<Eigen::RowVectorXf> decoded;  // decoded (normalised back) pose rows
   long emitted = 0;                  // output frames made (into the foot clean-up, if on)
   // RootMode::kStyleStride: distance travelled so far, and the source frame it has reached.
@@ -638,6 +666,26 @@ std::vector<double> NormalisedWeights(const State& s, double seconds) {
   return w;
 }
 
+// The styles' hold on the gait (timing, root height and stride) at `seconds`: `weights`, the
+// blend weights times each style's share of the legs, normalised, and `share`, the largest
+// share of the legs among the styles with a weight (1 without masks; 0: the source's gait).
+struct Gait {
+  std::vector<double> weights;
+  double share = 0;
+};
+Gait GaitAt(const State& s, double seconds) {
+  Gait g;
+  g.weights = NormalisedWeights(s, seconds);
+  double total = 0;
+  for (std::size_t i = 0; i < g.weights.size(); ++i) {
+    if (g.weights[i] > 0) g.share = std::max(g.share, s.tracks[i].gait);
+    total += g.weights[i] *= s.tracks[i].gait;
+  }
+  if (!(total > 1e-9)) return {};
+  for (double& v : g.weights) v /= total;
+  return g;
+}
+
 // Extends the output time base over the resolved source frames and mixes every output
 // frame that now falls inside it.
 void Mix(State& s) {
@@ -653,11 +701,11 @@ void Mix(State& s) {
       continue;
     }
     const double mid = (f - 0.5) / s.fps;
-    const double a = s.strength.At(mid);
-    const std::vector<double> w = NormalisedWeights(s, mid);
+    const Gait gait = GaitAt(s, mid);
+    const double a = s.strength.At(mid) * gait.share;
     double rate = 0;
-    for (long i = 0; i < n; ++i)
-      rate += w[i] * (f - 1 >= s.track_at[i].begin() ? s.track_at[i][f] - s.track_at[i][f - 1] : 1.0);
+    for (std::size_t i = 0; i < gait.weights.size(); ++i)
+      rate += gait.weights[i] * (f - 1 >= s.track_at[i].begin() ? s.track_at[i][f] - s.track_at[i][f - 1] : 1.0);
     s.output_at.push_back(s.output_at[f - 1] + (1 - a) + a * rate);
   }
   const long last = s.output_at.end() - 1;
@@ -672,40 +720,98 @@ void Mix(State& s) {
     const double seconds = source / s.fps;
     const double a = s.strength.At(seconds);
     const std::vector<double> w = NormalisedWeights(s, seconds);
-    Eigen::RowVectorXf styled = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
-                                                       : Eigen::RowVectorXf::Zero(width);
+    const Gait gait = GaitAt(s, seconds);
+    const double e = a * gait.share;  // the styles' strength on the gait
+    const Eigen::RowVectorXf slow = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
+                                                           : Eigen::RowVectorXf::Zero(width);
+    const Eigen::RowVectorXf own = RowAt(s.latent, source);
+    Eigen::RowVectorXf styled = slow;
     double h = 0, v = 0;
     for (long i = 0; i < n; ++i) {
       const double u = ValueAt(s.track_at[i], source);
-      styled += static_cast<float>(w[i]) * RowAt(s.tracks[i].latent, u);
-      h += w[i] * ValueAt(s.tracks[i].height, u);
-      v += w[i] * ValueAt(s.tracks[i].speed, u);
+      const Eigen::RowVectorXf row = RowAt(s.tracks[i].latent, u);
+      if (s.masked) s.layers[i].mixed.push_back(static_cast<float>(1 - a) * own + static_cast<float>(a) * (slow + row));
+      styled += static_cast<float>(w[i]) * row;
+      if (!gait.weights.empty()) {
+        h += gait.weights[i] * ValueAt(s.tracks[i].height, u);
+        v += gait.weights[i] * ValueAt(s.tracks[i].speed, u);
+      }
     }
-    s.mixed.push_back(static_cast<float>(1 - a) * RowAt(s.latent, source) + static_cast<float>(a) * styled);
-    s.mixed_height.push_back((1 - a) * ValueAt(s.height, source) + a * h);
+    if (!s.masked) s.layers[0].mixed.push_back(static_cast<float>(1 - a) * own + static_cast<float>(a) * styled);
+    s.mixed_height.push_back((1 - e) * ValueAt(s.height, source) + e * h);
     s.mixed_source.push_back(source);
-    s.mixed_strength.push_back(a);
+    s.mixed_strength.push_back(e);
     s.mixed_speed.push_back(v);
     ++s.mixed_end;
   }
 }
 
+// With body masks: output frame t's pose from its decoded layers (row r of each): per channel,
+// the styles that have a weight blended by weight times mask, taking the largest of their
+// masks' share; the source's reconstruction (`source`, at t's source time) the rest.
+Eigen::RowVectorXf CombineLayers(State& s, const std::vector<RowMatrixXf>& y, int r, long t,
+                                 const Eigen::RowVectorXf& source) {
+  const std::vector<double> w = NormalisedWeights(s, s.mixed_source[t] / s.fps);
+  const Eigen::Index width = y[0].cols();
+  Eigen::RowVectorXf sum = Eigen::RowVectorXf::Zero(width), total = sum, cover = sum;
+  for (std::size_t i = 0; i < s.tracks.size(); ++i) {
+    if (!(w[i] > 0)) continue;
+    const Eigen::RowVectorXf& m = s.tracks[i].channel_mask;
+    sum += (static_cast<float>(w[i]) * m).cwiseProduct(y[i].row(r));
+    total += static_cast<float>(w[i]) * m;
+    cover = cover.cwiseMax(m);
+  }
+  const Eigen::RowVectorXf styled = (total.array() > 0).select(sum.array() / total.array().max(1e-12f), 0.0f).matrix();
+  s.decoded_share.push_back(static_cast<float>(s.strength.At(s.mixed_source[t] / s.fps)) * cover);
+  return cover.cwiseProduct(styled) + (Eigen::RowVectorXf::Ones(width) - cover).cwiseProduct(source);
+}
+
 // Decodes mixed rows whose decoder window is complete. A mixed row's decoder hidden row is
 // computed once, when the row is first needed, and kept for the windows that reach it.
-void DecodeAvailable(State& s) {
-  const long ready = s.finished ? s.mixed.end() : s.mixed.end() - s.decoder_reach;
-  const long first = s.decoded.end();
-  if (ready <= first) return;
-  if (s.decoder_rows.end() < s.mixed.end()) {
-    const RowMatrixXf v = DecoderHiddenRows(*s.kernels, Rows(s.mixed, s.decoder_rows.end(), s.mixed.end(), s.kernels->latent()));
-    for (int r = 0; r < v.rows(); ++r) s.decoder_rows.push_back(v.row(r));
+void DecodeSource(State& s) {
+  const long end = s.latent.end();
+  if (s.source_hidden.end() < end) {
+    const RowMatrixXf v = DecoderHiddenRows(*s.kernels, Rows(s.latent, s.source_hidden.end(), end, s.kernels->latent()));
+    for (int r = 0; r < v.rows(); ++r) s.source_hidden.push_back(v.row(r));
   }
+  const long ready = s.finished ? end : end - s.decoder_reach;
+  const long first = s.source_decoded.end();
+  if (ready <= first) return;
   const int pad = s.kernels->kernel() / 2;
   const long from = std::max(0L, first - pad);
-  const RowMatrixXf context = Context(s.decoder_rows, from, ready + pad, !s.finished && s.decoder_reach < pad);
+  const RowMatrixXf context = Context(s.source_hidden, from, ready + pad, !s.finished && s.decoder_reach < pad);
   const RowMatrixXf y = s.model->normalisation.Undo(DecodeWindowFromHidden(
       *s.kernels, context, static_cast<int>(first - from), static_cast<int>(ready - first)));
-  for (int r = 0; r < y.rows(); ++r) s.decoded.push_back(y.row(r));
+  for (int r = 0; r < y.rows(); ++r) s.source_decoded.push_back(y.row(r));
+}
+
+void DecodeAvailable(State& s) {
+  const long end = s.layers.back().mixed.end();
+  long ready = s.finished ? end : end - s.decoder_reach;
+  const long first = s.decoded.end();
+  if (s.masked) {
+    DecodeSource(s);
+    // An output frame waits for the source frames around the one it shows.
+    while (ready > first && !s.finished &&
+           static_cast<long>(std::ceil(s.mixed_source[ready - 1])) >= s.source_decoded.end())
+      --ready;
+  }
+  if (ready <= first) return;
+  const int pad = s.kernels->kernel() / 2;
+  const long from = std::max(0L, first - pad);
+  std::vector<RowMatrixXf> y;
+  for (State::Layer& layer : s.layers) {
+    if (layer.decoder_rows.end() < end) {
+      const RowMatrixXf v = DecoderHiddenRows(*s.kernels, Rows(layer.mixed, layer.decoder_rows.end(), end, s.kernels->latent()));
+      for (int r = 0; r < v.rows(); ++r) layer.decoder_rows.push_back(v.row(r));
+    }
+    const RowMatrixXf context = Context(layer.decoder_rows, from, ready + pad, !s.finished && s.decoder_reach < pad);
+    y.push_back(s.model->normalisation.Undo(DecodeWindowFromHidden(
+        *s.kernels, context, static_cast<int>(first - from), static_cast<int>(ready - first))));
+  }
+  for (int r = 0; r < y[0].rows(); ++r)
+    s.decoded.push_back(s.masked ? CombineLayers(s, y, r, first + r, RowAt(s.source_decoded, s.mixed_source[first + r]))
+                                 : y[0].row(r).eval());
 }
 
 // RootMode::kStyleStride: the source frame whose point on the path the root of output frame
@@ -746,8 +852,14 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
         smooth += static_cast<float>(g) * s.decoded[u];
         total += g;
       }
-      const float a = static_cast<float>(s.mixed_strength[t]);
-      pose = (1 - a) * pose + a * (smooth / static_cast<float>(total));
+      smooth /= static_cast<float>(total);
+      if (s.masked) {
+        const Eigen::RowVectorXf& a = s.decoded_share[t];
+        pose += a.cwiseProduct(smooth - pose);
+      } else {
+        const float a = static_cast<float>(s.mixed_strength[t]);
+        pose = (1 - a) * pose + a * smooth;
+      }
     }
     const double source = s.mixed_source[t];
     const double root_frame = s.options.root == RootMode::kStyleStride ? StrideFrame(s, t) : source;
@@ -798,6 +910,8 @@ void Trim(State& s) {
     s.z.DropBefore(oldest_needed);
     s.heading.DropBefore(oldest_needed);
     s.height.DropBefore(oldest_needed);
+    s.source_hidden.DropBefore(oldest_needed);
+    s.source_decoded.DropBefore(oldest_needed);
     s.distance.DropBefore(std::min(oldest_needed, s.distance_cursor));
     s.latent.DropBefore(oldest_needed);
     s.latent_trailing_sum.DropBefore(oldest_needed);
@@ -820,13 +934,16 @@ void Trim(State& s) {
     t.seams.DropBefore(oldest_frame / L - 3);
   }
   const long keep_output = s.emitted - 16;
-  s.mixed.DropBefore(std::min(keep_output - 16, s.decoder_rows.end()));
-  s.decoder_rows.DropBefore(keep_output - 16);
+  for (State::Layer& layer : s.layers) {
+    layer.mixed.DropBefore(std::min(keep_output - 16, layer.decoder_rows.end()));
+    layer.decoder_rows.DropBefore(keep_output - 16);
+  }
   s.mixed_source.DropBefore(keep_output);
   s.mixed_height.DropBefore(keep_output);
   s.mixed_strength.DropBefore(keep_output);
   s.mixed_speed.DropBefore(keep_output);
   s.decoded.DropBefore(keep_output);
+  s.decoded_share.DropBefore(keep_output);
 }
 
 void Run(State& s, std::vector<StreamFrame>* out) {
@@ -956,10 +1073,14 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     t.bank = styles[i];
     t.lengths = TrackLengths(options, styles[i]->patch_frames, s->fps);
     t.coloured_sum = Eigen::RowVectorXf::Zero(latent);
+    t.channel_mask = ChannelMask(model.layout, weighted[i].mask);
+    t.gait = weighted[i].mask.legs;
+    s->masked = s->masked || !weighted[i].mask.whole_body();
     s->tracks.push_back(std::move(t));
     s->weights.push_back(weighted[i].weight);
     s->track_at.emplace_back();
   }
+  s->layers.resize(s->masked ? s->tracks.size() : 1);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }
 
@@ -1027,6 +1148,10 @@ int StreamStylizer::AddStyle(const StyleBank* bank) {
   t.bank = bank;
   t.lengths = TrackLengths(s.options, bank->patch_frames, s.fps);
   t.coloured_sum = Eigen::RowVectorXf::Zero(s.model->weights.w2.rows());
+  t.channel_mask = ChannelMask(*s.layout, BodyMask());
+  // With masks it decodes on its own layer, its past the source's (its weight is 0 until
+  // SetWeights moves to it).
+  if (s.masked) s.layers.push_back(s.layers.front());
   // It joins at the last source frame the mixer has placed, with its own output frames
   // counted from there; weight 0 until SetWeights moves to it.
   t.origin = t.next_start = std::max(s.output_at.end() - 1, 0L);
@@ -1076,8 +1201,10 @@ std::size_t StreamStylizer::MemoryBytes() const {
   const std::size_t row = sizeof(float) * s.layout->pose_dim(), latent_row = sizeof(float) * s.model->weights.w2.rows();
   std::size_t bytes = sizeof(State) + s.recent.rotations.size() * (sizeof(Quat) + sizeof(Vec3));
   bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
-  bytes += (s.latent.size() + s.latent_trailing_sum.size() + s.mixed.size()) * latent_row;
-  bytes += s.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
+  bytes += (s.latent.size() + s.latent_trailing_sum.size()) * latent_row;
+  bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();
+  for (const State::Layer& layer : s.layers)
+    bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
   bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);

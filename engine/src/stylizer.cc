@@ -37,6 +37,10 @@ absl::Status CheckStylizeRequest(const Model& model, const std::vector<WeightedS
                      MinimumPatchFrames(model));
     if (std::string e = s.weight.Check(); !e.empty()) return invalid("style ", i, " weight: ", e);
     if (s.weight.Min() < 0) return invalid("style ", i, " has a negative weight (", s.weight.Min(), ")");
+    if (!s.mask.joint_weight.empty() &&
+        static_cast<int>(s.mask.joint_weight.size()) != model.layout.skeleton.num_joints())
+      return invalid("style ", i, ": its body mask has ", s.mask.joint_weight.size(), " joints, the model's skeleton ",
+                     model.layout.skeleton.num_joints());
   }
   return absl::OkStatus();
 }

@@ -19,9 +19,11 @@
 // source's proportions.
 #pragma once
 
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "motionstyle/body_mask.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/curve.h"
 #include "motionstyle/foot_contact_cleanup.h"
@@ -70,8 +72,16 @@ struct StylizeOptions {
 // One style of a mix, with its weight over source time (seconds). Weights are normalised to
 // sum to one at every time.
 struct WeightedStyle {
+  WeightedStyle() = default;
+  WeightedStyle(const StyleBank* bank, Curve weight = Curve::Constant(1), BodyMask mask = {})
+      : bank(bank), weight(std::move(weight)), mask(std::move(mask)) {}
+
   const StyleBank* bank = nullptr;
   Curve weight = Curve::Constant(1);
+  // The joints it applies to (body_mask.h; default the whole body). With any mask in a
+  // request each style is decoded on its own and the styles are combined per joint; joints
+  // outside every mask are the source's reconstruction at the output's source time.
+  BodyMask mask;
 };
 
 struct StylizedClip {
