@@ -185,5 +185,43 @@ TEST_F(MaskedStylize, AMaskedStreamIsTheOfflineResult) {
   }
 }
 
+// Live: a stream starts with the style on the upper body only and ramps to the whole body
+// over 2 s; the legs follow without a jump, and before the ramp they are the source's.
+TEST_F(MaskedStylize, AMaskRampsLiveFromTheUpperBodyToTheWholeBody) {
+  StreamOptions options;
+  options.clean_up_feet = false;
+  auto plain = *StreamStylizer::Create(model, {&elderly}, {1.0}, options);
+  EXPECT_EQ(plain->SetMasks({*MakeBodyMask(model, "upper-body")}, 1).code(), absl::StatusCode::kFailedPrecondition);
+  auto stream = *StreamStylizer::Create(model, {{&elderly, Curve::Constant(1), *MakeBodyMask(model, "upper-body")}},
+                                        Curve::Constant(1), options);
+  EXPECT_EQ(stream->SetMasks({}, 1).code(), absl::StatusCode::kInvalidArgument);
+  std::vector<StreamFrame> frames;
+  const int ramp_at = 90;
+  for (int f = 0; f < source.num_frames; ++f) {
+    if (f == ramp_at) {
+      ASSERT_TRUE(stream->SetMasks({*MakeBodyMask(model, "whole-body")}, 2.0).ok());
+    }
+    ASSERT_TRUE(stream->Push(SubClip(source, f, f + 1), &frames).ok());
+  }
+  stream->Finish(&frames);
+  const int knee = JointOf(model, Role::kLeftShin);
+  const Clip reconstruction = *ReconstructClip(model, source);
+  double before = 0, largest = 0, source_largest = 0;
+  for (std::size_t t = 0; t < frames.size(); ++t) {
+    const double s = frames[t].source_time * source.frame_rate;
+    if (s < ramp_at - 1) {
+      const int a = static_cast<int>(std::lround(s));
+      if (std::abs(s - a) < 1e-6) before = std::max(before, frames[t].rotations[knee].angularDistance(reconstruction.rotation(a, knee)));
+    }
+    if (t > 0) largest = std::max(largest, frames[t].rotations[knee].angularDistance(frames[t - 1].rotations[knee]));
+  }
+  for (int f = 1; f < source.num_frames; ++f)
+    source_largest = std::max(source_largest, source.rotation(f, knee).angularDistance(source.rotation(f - 1, knee)));
+  std::printf("knee before the ramp: %.2g rad from the source's reconstruction; largest change a frame %.3f rad "
+              "(source %.3f)\n", before, largest, source_largest);
+  EXPECT_LE(before, 1e-3);
+  EXPECT_LE(largest, 1.5 * source_largest);
+}
+
 }  // namespace
 }  // namespace motionstyle

@@ -121,9 +121,20 @@ struct Track {
   long inverse_cursor = 0;   // output frame the inverse time map has reached
   bool content_centred = false;  // a whole clip's: CentreContent has run
   // Body mask per pose channel (1 everywhere without one), and its share of the gait: how
-  // much of the timing, height and stride the style decides (the legs' mean weight).
-  Eigen::RowVectorXf channel_mask;
-  double gait = 1;
+  // much of the timing, height and stride the style decides (the legs' mean weight). A live
+  // change (SetMasks) ramps from the `from` values to these over `change` (0 to 1, source
+  // seconds).
+  Eigen::RowVectorXf channel_mask, channel_mask_from;
+  double gait = 1, gait_from = 1;
+  Curve change = Curve::Constant(1);
+  Eigen::RowVectorXf MaskAt(double seconds) const {
+    const float c = static_cast<float>(change.At(seconds));
+    return c == 1 ? channel_mask : (channel_mask_from + c * (channel_mask - channel_mask_from)).eval();
+  }
+  double GaitAt(double seconds) const {
+    const double c = change.At(seconds);
+    return gait_from + c * (gait - gait_from);
+  }
   std::unique_ptr<PatchSearch> search;  // a whole clip's: over State::whitened
 };
 
@@ -678,8 +689,9 @@ Gait GaitAt(const State& s, double seconds) {
   g.weights = NormalisedWeights(s, seconds);
   double total = 0;
   for (std::size_t i = 0; i < g.weights.size(); ++i) {
-    if (g.weights[i] > 0) g.share = std::max(g.share, s.tracks[i].gait);
-    total += g.weights[i] *= s.tracks[i].gait;
+    const double legs = s.tracks[i].GaitAt(seconds);
+    if (g.weights[i] > 0) g.share = std::max(g.share, legs);
+    total += g.weights[i] *= legs;
   }
   if (!(total > 1e-9)) return {};
   for (double& v : g.weights) v /= total;
@@ -756,7 +768,7 @@ Eigen::RowVectorXf CombineLayers(State& s, const std::vector<RowMatrixXf>& y, in
   Eigen::RowVectorXf sum = Eigen::RowVectorXf::Zero(width), total = sum, cover = sum;
   for (std::size_t i = 0; i < s.tracks.size(); ++i) {
     if (!(w[i] > 0)) continue;
-    const Eigen::RowVectorXf& m = s.tracks[i].channel_mask;
+    const Eigen::RowVectorXf m = s.tracks[i].MaskAt(s.mixed_source[t] / s.fps);
     sum += (static_cast<float>(w[i]) * m).cwiseProduct(y[i].row(r));
     total += static_cast<float>(w[i]) * m;
     cover = cover.cwiseMax(m);
@@ -1073,9 +1085,9 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     t.bank = styles[i];
     t.lengths = TrackLengths(options, styles[i]->patch_frames, s->fps);
     t.coloured_sum = Eigen::RowVectorXf::Zero(latent);
-    t.channel_mask = ChannelMask(model.layout, weighted[i].mask);
-    t.gait = weighted[i].mask.legs;
-    s->masked = s->masked || !weighted[i].mask.whole_body();
+    t.channel_mask = t.channel_mask_from = ChannelMask(model.layout, weighted[i].mask);
+    t.gait = t.gait_from = weighted[i].mask.legs;
+    s->masked = s->masked || !weighted[i].mask.spec.empty() || !weighted[i].mask.whole_body();
     s->tracks.push_back(std::move(t));
     s->weights.push_back(weighted[i].weight);
     s->track_at.emplace_back();
@@ -1138,6 +1150,33 @@ absl::Status StreamStylizer::SetWeights(const std::vector<double>& weights, doub
   return absl::OkStatus();
 }
 
+absl::Status StreamStylizer::SetMasks(const std::vector<BodyMask>& masks, double over_seconds) {
+  State& s = *state_;
+  if (!s.masked)
+    return absl::FailedPreconditionError(
+        "the stream was opened without body parts: give its styles parts (whole-body for the whole body) to "
+        "change them live");
+  if (masks.size() != s.tracks.size())
+    return absl::InvalidArgumentError(absl::StrCat("expected ", s.tracks.size(), " body masks (one per style), got ",
+                                                   masks.size()));
+  const int joints = s.layout->skeleton.num_joints();
+  for (std::size_t i = 0; i < masks.size(); ++i)
+    if (!masks[i].joint_weight.empty() && static_cast<int>(masks[i].joint_weight.size()) != joints)
+      return absl::InvalidArgumentError(absl::StrCat("body mask ", i, " has ", masks[i].joint_weight.size(),
+                                                     " joints, the model's skeleton ", joints));
+  if (!(over_seconds >= 0)) return absl::InvalidArgumentError("a ramp duration must be >= 0");
+  const double now = static_cast<double>(s.frames_in) / s.fps;
+  for (std::size_t i = 0; i < masks.size(); ++i) {
+    Track& t = s.tracks[i];
+    t.channel_mask_from = t.MaskAt(now);
+    t.gait_from = t.GaitAt(now);
+    t.channel_mask = ChannelMask(*s.layout, masks[i]);
+    t.gait = masks[i].legs;
+    t.change = Curve::Ramp(0, 1, now, over_seconds);
+  }
+  return absl::OkStatus();
+}
+
 int StreamStylizer::AddStyle(const StyleBank* bank) {
   State& s = *state_;
   if (s.options.low_latency && bank->patch_frames != kLowLatencyPatch) {
@@ -1148,7 +1187,7 @@ int StreamStylizer::AddStyle(const StyleBank* bank) {
   t.bank = bank;
   t.lengths = TrackLengths(s.options, bank->patch_frames, s.fps);
   t.coloured_sum = Eigen::RowVectorXf::Zero(s.model->weights.w2.rows());
-  t.channel_mask = ChannelMask(*s.layout, BodyMask());
+  t.channel_mask = t.channel_mask_from = ChannelMask(*s.layout, BodyMask());
   // With masks it decodes on its own layer, its past the source's (its weight is 0 until
   // SetWeights moves to it).
   if (s.masked) s.layers.push_back(s.layers.front());

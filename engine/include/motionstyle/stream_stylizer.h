@@ -139,6 +139,11 @@ class StreamStylizer {
   absl::Status SetStrength(double strength, double over_seconds);
   // New blend weights, one per style of Create plus any added with AddStyle.
   absl::Status SetWeights(const std::vector<double>& weights, double over_seconds);
+  // New body masks, one per style, ramping from the current ones (each joint's weight and the
+  // legs' share of the gait move linearly: "upper body only" to "whole body"). Only for a
+  // stream opened with masks (any style given one, even whole-body): FAILED_PRECONDITION
+  // otherwise; INVALID_ARGUMENT for a wrong count.
+  absl::Status SetMasks(const std::vector<BodyMask>& masks, double over_seconds);
   // Adds a style with weight 0 (then SetWeights moves to it); returns its index.
   int AddStyle(const StyleBank* bank);
 

@@ -78,9 +78,11 @@ struct WeightedStyle {
 
   const StyleBank* bank = nullptr;
   Curve weight = Curve::Constant(1);
-  // The joints it applies to (body_mask.h; default the whole body). With any mask in a
-  // request each style is decoded on its own and the styles are combined per joint; joints
-  // outside every mask are the source's reconstruction at the output's source time.
+  // The joints it applies to (body_mask.h; default the whole body). With any mask given in a
+  // request (even whole-body) each style is decoded on its own and the styles are combined per
+  // joint; joints outside every mask are the source's reconstruction at the output's source
+  // time (the reconstruction, not the original rotations, so that strength 0 and a mask of
+  // nothing agree, and the seam joins two decoder outputs).
   BodyMask mask;
 };
 
