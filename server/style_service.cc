@@ -18,6 +18,7 @@
 #include "absl/strings/str_format.h"
 #include "channel_layout.h"
 #include "logging.h"
+#include "motionstyle/body_mask.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig_stream.h"
 #include "motionstyle/stream_stylizer.h"
@@ -548,6 +549,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   if (config.styles_size() == 0) return Invalid("the config names no style");
   std::vector<const StyleBank*> banks;
   std::vector<double> weights;
+  std::vector<BodyMask> masks;
   bool any_weight = false;
   for (const v1::WeightedStyle& ws : config.styles()) {
     std::shared_ptr<const StoredStyle> style = store_->Get(ws.style_id());
@@ -555,6 +557,9 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
     if (!(ws.weight() >= 0) || !std::isfinite(ws.weight()))
       return Invalid(absl::StrCat("style ", ws.style_id(), ": weight ", ws.weight(), " is not a finite number >= 0"));
     any_weight |= ws.weight() > 0;
+    auto mask = MakeBodyMask(model_, ws.parts());
+    if (!mask.ok()) return Invalid(absl::StrCat("style ", ws.style_id(), ": parts: ", mask.status().message()));
+    masks.push_back(*std::move(mask));
     banks.push_back(&style->bank);
     weights.push_back(ws.weight());
     stream->styles.push_back(std::move(style));
@@ -601,7 +606,10 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   } else {
     stream->layout = default_layout_;
   }
-  auto stylizer = StreamStylizer::Create(model_, std::move(banks), std::move(weights), options);
+  std::vector<WeightedStyle> weighted;
+  for (std::size_t i = 0; i < banks.size(); ++i)
+    weighted.push_back({banks[i], Curve::Constant(weights[i]), std::move(masks[i])});
+  auto stylizer = StreamStylizer::Create(model_, weighted, Curve::Constant(options.strength), options);
   if (!stylizer.ok()) return FromAbsl(stylizer.status());
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
@@ -665,8 +673,19 @@ Status StyleServiceImpl::ApplyControl(const v1::Control& control, Stream* stream
       weights[static_cast<std::size_t>(index)] = 1;
       return FromAbsl(stream->stylizer->SetWeights(weights, over));
     }
+    case v1::Control::kParts: {
+      std::vector<BodyMask> masks;
+      for (const std::string& parts : control.parts().parts()) {
+        auto mask = MakeBodyMask(model_, parts);
+        if (!mask.ok()) return Invalid(absl::StrCat("control: parts ", masks.size(), ": ", mask.status().message()));
+        masks.push_back(*std::move(mask));
+      }
+      const absl::Status set = stream->stylizer->SetMasks(masks, over);
+      if (!set.ok()) return FromAbsl(absl::Status(set.code(), absl::StrCat("control: parts: ", set.message())));
+      return Status::OK;
+    }
     default:
-      return Invalid("control: no change given (strength, weights or transition_to_style_id)");
+      return Invalid("control: no change given (strength, weights, transition_to_style_id or parts)");
   }
 }
 

@@ -350,6 +350,47 @@ TEST_F(ServerTest, ControlMessagesChangeStrengthWeightsAndTransition) {
   EXPECT_EQ(unknown.status.error_code(), grpc::StatusCode::NOT_FOUND);
 }
 
+// Issue 11 through the server: two styles on two halves of the body in one stream, their
+// parts ramped live (the upper-body style to the whole body), then a transition to a third
+// style (which joins on the whole body); and the errors of parts.
+TEST_F(ServerTest, LayeredStylesWithALivePartsRampAndTransition) {
+  const std::string a = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.4, 0.6));
+  const std::string b = MustRegister(*stub_, SwingClip(TheModel(), 120, 1.4, 0.2));
+  const std::string c = MustRegister(*stub_, SwingClip(TheModel(), 120, 2.0, 0.8));
+  v1::StylizeConfig config = ConfigFor(a);
+  config.mutable_styles(0)->set_parts("lower-body");
+  config.add_styles()->set_style_id(b);
+  config.mutable_styles(1)->set_parts("upper-body");
+  v1::StylizeRequest parts, transition;
+  parts.mutable_control()->set_over_seconds(1);
+  parts.mutable_control()->mutable_parts()->add_parts("lower-body");
+  parts.mutable_control()->mutable_parts()->add_parts("whole-body");
+  transition.mutable_control()->set_over_seconds(0.5);
+  transition.mutable_control()->set_transition_to_style_id(c);
+  const Clip source = SwingClip(TheModel(), 150, 1.6, 0.3);
+  const StreamResult result = RunStream(*stub_, config, source, 5, {{6, parts}, {20, transition}});
+  ASSERT_TRUE(result.status.ok()) << result.status.error_message();
+  EXPECT_GT(result.frames.size(), 100u);
+  for (const v1::OutputFrame& frame : result.frames)
+    for (double v : frame.values()) ASSERT_TRUE(std::isfinite(v));
+
+  // A name that is no part or joint: INVALID_ARGUMENT naming it and the style.
+  v1::StylizeConfig bad = ConfigFor(a);
+  bad.mutable_styles(0)->set_parts("torso");
+  const StreamResult unknown = RunStream(*stub_, bad, source, 5);
+  EXPECT_EQ(unknown.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(unknown.status.error_message().find("unknown body part 'torso'"), std::string::npos)
+      << unknown.status.error_message();
+  EXPECT_NE(unknown.status.error_message().find(a), std::string::npos);
+  // Parts changed live on a stream opened without them: FAILED_PRECONDITION; a wrong count
+  // of parts: INVALID_ARGUMENT.
+  v1::StylizeRequest one;
+  one.mutable_control()->mutable_parts()->add_parts("legs");
+  EXPECT_EQ(RunStream(*stub_, ConfigFor(a), source, 5, {{1, one}}).status.error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_EQ(RunStream(*stub_, config, source, 5, {{1, one}}).status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
 TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
   const std::string style = MustRegister(*stub_, SwingClip(TheModel(), 60, 2.4, 0.6));
   const Bvh source = ToBvh(SwingClip(TheModel(), 20, 1.6, 0.3));

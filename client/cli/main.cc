@@ -31,7 +31,7 @@ int Fail(const absl::Status& status) {
 }
 
 struct StylizeArgs {
-  std::vector<std::string> styles;
+  std::vector<std::string> styles, parts;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false;
@@ -69,14 +69,21 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_flag("--low-latency", a->low_latency, "the server's low-latency mode (smaller lookahead)");
   cmd->add_flag("--no-clean-feet", a->no_feet, "no foot-contact clean-up on the server (smaller lookahead, feet slide)");
   cmd->add_option("--max-warp", a->max_warp, "cap on accumulated elastic drift, e.g. 2s (0: server default)");
+  cmd->add_option("--parts", a->parts,
+                  "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
+                  "spine-and-head, or joint names, comma-separated); the rest of the body keeps the input's motion");
   AddRigOptions(cmd, &a->map, &a->rig);
 }
 
 int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<double>& weights) {
   auto input = ms::ReadBvhFile(a.in);
   if (!input.ok()) return Fail(input.status());
+  if (!a.parts.empty() && a.parts.size() != a.styles.size())
+    return Fail(absl::InvalidArgumentError(absl::StrCat("--parts: expected ", a.styles.size(),
+                                                        " (one per --style, in order), got ", a.parts.size())));
   std::vector<ms::StyleRef> styles;
-  for (std::size_t i = 0; i < a.styles.size(); ++i) styles.push_back({a.styles[i], weights.empty() ? 1 : weights[i]});
+  for (std::size_t i = 0; i < a.styles.size(); ++i)
+    styles.push_back({a.styles[i], weights.empty() ? 1 : weights[i], a.parts.empty() ? "" : a.parts[i]});
   ms::StylizeClipOptions options;
   options.strength = a.strength;
   options.rigid = a.rigid;

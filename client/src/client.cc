@@ -79,6 +79,13 @@ bool StylizeStream::SetWeights(const std::vector<double>& weights, double over_s
   return Control(control);
 }
 
+bool StylizeStream::SetParts(const std::vector<std::string>& parts, double over_seconds) {
+  v1::Control control;
+  control.set_over_seconds(over_seconds);
+  for (const std::string& p : parts) control.mutable_parts()->add_parts(p);
+  return Control(control);
+}
+
 bool StylizeStream::TransitionTo(const std::string& style_id, double over_seconds) {
   v1::Control control;
   control.set_over_seconds(over_seconds);
@@ -328,6 +335,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     v1::WeightedStyle* style = config.add_styles();
     style->set_style_id(*id);
     style->set_weight(ref.weight);
+    style->set_parts(ref.parts);
   }
   std::string transition_id;
   if (!options.transition_to.empty()) {

@@ -36,6 +36,7 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <grpcpp/grpcpp.h>
@@ -91,6 +92,8 @@ class StylizeStream {
   // Mid-stream changes, ramped over `over_seconds` of source time (0: at once).
   bool SetStrength(double strength, double over_seconds = 0);
   bool SetWeights(const std::vector<double>& weights, double over_seconds = 0);
+  // New body parts, one per style (Control.parts; the stream's config must have given parts).
+  bool SetParts(const std::vector<std::string>& parts, double over_seconds = 0);
   bool TransitionTo(const std::string& style_id, double over_seconds);
   bool Control(const v1::Control& control);
   // Half-close: no more requests.
@@ -112,8 +115,13 @@ class StylizeStream {
 
 // A style for StylizeClip: a registered id ("sty_...") or a BVH file to register first.
 struct StyleRef {
+  StyleRef() = default;
+  StyleRef(std::string id_or_file, double weight = 1, std::string parts = "")
+      : id_or_file(std::move(id_or_file)), weight(weight), parts(std::move(parts)) {}
+
   std::string id_or_file;
   double weight = 1;
+  std::string parts;  // body parts (WeightedStyle.parts: "lower-body", "legs,arms"); "": the whole body
 };
 
 struct StylizeClipOptions {
