@@ -5,7 +5,8 @@ include(GoogleTest)
 file(GLOB test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_library(motionstyle_test_support STATIC ${CMAKE_CURRENT_SOURCE_DIR}/support/test_data.cc
             ${CMAKE_CURRENT_SOURCE_DIR}/support/synthetic_model.cc
-            ${CMAKE_CURRENT_SOURCE_DIR}/support/turn_classifier.cc)
+            ${CMAKE_CURRENT_SOURCE_DIR}/support/turn_classifier.cc
+            ${CMAKE_CURRENT_SOURCE_DIR}/support/streamed.cc)
 target_include_directories(motionstyle_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/support)
 target_link_libraries(motionstyle_test_support PUBLIC motionstyle_engine GTest::gtest)
 target_compile_definitions(motionstyle_test_support PRIVATE MOTIONSTYLE_SOURCE_DIR="${CMAKE_SOURCE_DIR}"

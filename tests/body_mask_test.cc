@@ -13,6 +13,7 @@
 #include "motionstyle/rig.h"
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/stylizer.h"
+#include "streamed.h"
 #include "test_data.h"
 
 namespace motionstyle {
@@ -150,39 +151,9 @@ TEST_F(MaskedStylize, LayeredStylesMeetWithoutAJumpAtTheSeam) {
 
 // The masked core is one too: a stream given the source's statistics is the offline result.
 TEST_F(MaskedStylize, AMaskedStreamIsTheOfflineResult) {
-  const SourceStatistics known = *SourceStatisticsOf(model, source);
-  const std::vector<WeightedStyle> styles = {{&elderly, Curve::Constant(1), *MakeBodyMask(model, "legs")},
-                                             {&active, Curve::Constant(1), *MakeBodyMask(model, "arms")}};
-  StylizeOptions offline_options = NoFeet();
-  offline_options.keep_content = false;
-  offline_options.smoothing_frames = 0;
-  const StylizedClip offline = *Stylize(model, source, styles, offline_options);
-  for (int chunk : {1, 8}) {
-    StreamOptions options;
-    options.keep_content = false;
-    options.smoothing_frames = 0;
-    options.clean_up_feet = false;
-    options.known_source = &known;
-    options.max_warp_seconds = kMaxWarpSeconds;
-    auto stream = *StreamStylizer::Create(model, styles, Curve::Constant(1), options);
-    std::vector<StreamFrame> frames;
-    int worst_wait = 0;  // source frames an output frame waited for beyond the one it shows
-    for (int f = 0; f < source.num_frames; f += chunk) {
-      const std::size_t before = frames.size();
-      ASSERT_TRUE(stream->Push(SubClip(source, f, std::min(source.num_frames, f + chunk)), &frames).ok());
-      const int arrived = std::min(source.num_frames, f + chunk) - 1;
-      for (std::size_t i = before; i < frames.size(); ++i)
-        worst_wait = std::max(worst_wait, arrived - static_cast<int>(std::floor(frames[i].source_time * source.frame_rate + 1e-6)));
-    }
-    stream->Finish(&frames);
-    EXPECT_LE(worst_wait, stream->Lookahead() + chunk - 1);
-    ASSERT_EQ(static_cast<int>(frames.size()), offline.clip.num_frames);
-    double rotation = 0;
-    for (std::size_t f = 0; f < frames.size(); ++f)
-      for (int j = 0; j < offline.clip.num_joints(); ++j)
-        rotation = std::max(rotation, frames[f].rotations[j].angularDistance(offline.clip.rotation(static_cast<int>(f), j)));
-    EXPECT_LE(rotation, 1e-4) << chunk << "-frame messages";
-  }
+  testing::ExpectStreamIsOffline(model, source,
+                                 {{&elderly, Curve::Constant(1), *MakeBodyMask(model, "legs")},
+                                  {&active, Curve::Constant(1), *MakeBodyMask(model, "arms")}});
 }
 
 // Live: a stream starts with the style on the upper body only and ramps to the whole body

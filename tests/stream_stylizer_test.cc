@@ -13,96 +13,24 @@
 #include "motionstyle/metrics.h"
 #include "motionstyle/motion_codec.h"
 #include "motionstyle/synthetic_motion.h"
+#include "streamed.h"
 #include "synthetic_model.h"
 #include "test_data.h"
 
 namespace motionstyle {
 namespace {
 
-// The clip streamed in messages of `chunk` frames; output frames as a clip, and how many
-// source frames each output frame waited for beyond the one it shows.
-struct Streamed {
-  Clip clip;
-  std::vector<double> source_time;
-  int worst_wait = 0;
-};
-Streamed StreamClip(StreamStylizer& stream, const Clip& source, int chunk) {
-  std::vector<StreamFrame> frames;
-  Streamed out;
-  for (int f = 0; f < source.num_frames; f += chunk) {
-    const std::size_t before = frames.size();
-    EXPECT_TRUE(stream.Push(SubClip(source, f, std::min(source.num_frames, f + chunk)), &frames).ok());
-    const int arrived = std::min(source.num_frames, f + chunk) - 1;
-    for (std::size_t i = before; i < frames.size(); ++i)
-      out.worst_wait = std::max(out.worst_wait,
-                                arrived - static_cast<int>(std::floor(frames[i].source_time * source.frame_rate + 1e-6)));
-  }
-  stream.Finish(&frames);
-  out.clip = RestClip(source.skeleton, static_cast<int>(frames.size()), source.frame_rate);
-  for (std::size_t f = 0; f < frames.size(); ++f) {
-    for (int j = 0; j < source.num_joints(); ++j) {
-      out.clip.rotation(static_cast<int>(f), j) = frames[f].rotations[j];
-      out.clip.translation(static_cast<int>(f), j) = frames[f].translations[j];
-    }
-    out.source_time.push_back(frames[f].source_time);
-  }
-  return out;
-}
+using testing::StreamClip;
+using testing::Streamed;
 
-// Largest differences between two results of one source: root position (cm), joint rotation
-// (radians, over every joint and frame) and source time (seconds).
-struct Difference {
-  double root = 0, rotation = 0, source_time = 0;
-};
-Difference Compare(const Clip& a, const std::vector<double>& a_time, const Clip& b, const std::vector<double>& b_time,
-                   int root_joint) {
-  Difference d;
-  for (int f = 0; f < std::min(a.num_frames, b.num_frames); ++f) {
-    d.root = std::max(d.root, (a.translation(f, root_joint) - b.translation(f, root_joint)).norm());
-    for (int j = 0; j < a.num_joints(); ++j)
-      d.rotation = std::max(d.rotation, a.rotation(f, j).angularDistance(b.rotation(f, j)));
-    d.source_time = std::max(d.source_time, std::abs(a_time[f] - b_time[f]));
-  }
-  return d;
-}
-
-// The stream's own causal choices off (content term, smoothing, foot clean-up): what is left
-// is the one core, so a stream given the clip's statistics from its first frame is the
-// offline result up to float rounding (the offline encoder's product groups rows
-// differently), for 1- and 8-frame messages.
-void ExpectStreamIsOffline(const Model& model, const Clip& source, const StyleBank& style) {
-  const SourceStatistics known = *SourceStatisticsOf(model, source);
-  StylizeOptions offline_options;
-  offline_options.keep_content = false;
-  offline_options.smoothing_frames = 0;
-  offline_options.clean_up_feet = false;
-  const StylizedClip offline = *Stylize(model, source, {{&style, Curve::Constant(1)}}, offline_options);
-  for (int chunk : {1, 8}) {
-    StreamOptions options;
-    options.keep_content = false;
-    options.smoothing_frames = 0;
-    options.clean_up_feet = false;
-    options.known_source = &known;
-    options.max_warp_seconds = kMaxWarpSeconds;  // no cap within this clip
-    auto stream = *StreamStylizer::Create(model, {&style}, {1.0}, options);
-    const Streamed streamed = StreamClip(*stream, source, chunk);
-    ASSERT_EQ(streamed.clip.num_frames, offline.clip.num_frames);
-    const Difference d =
-        Compare(streamed.clip, streamed.source_time, offline.clip, offline.source_time, model.layout.trajectory_joint);
-    std::printf("%d-frame messages, %d frames: largest difference to offline: root %.2g cm, rotation %.2g rad, "
-                "source time %.2g s\n", chunk, streamed.clip.num_frames, d.root, d.rotation, d.source_time);
-    EXPECT_LE(d.root, 1e-3);
-    EXPECT_LE(d.rotation, 1e-4);
-    EXPECT_LE(d.source_time, 1e-9);
-  }
-}
+using testing::ExpectStreamIsOffline;
 
 TEST(StreamStylizerRealData, KnownStatisticsGiveTheOfflineResultToFloatPrecision) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const Model model = *LoadModel(DefaultModelPath());
   const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
-  ExpectStreamIsOffline(model, testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh"),
-                        *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh")));
+  const StyleBank style = *BuildStyleBank(model, testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
+  ExpectStreamIsOffline(model, testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh"), {{&style}});
 }
 
 TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
@@ -236,7 +164,8 @@ TEST_F(SyntheticStream, LookaheadsMeetTheirBoundsAndAreHonoured) {
 }
 
 TEST_F(SyntheticStream, KnownStatisticsGiveTheOfflineResultToFloatPrecision) {
-  ExpectStreamIsOffline(model, Walk(1.6, 300, 0.4), *BuildStyleBank(model, Walk(2.2)));
+  const StyleBank style = *BuildStyleBank(model, Walk(2.2));
+  ExpectStreamIsOffline(model, Walk(1.6, 300, 0.4), {{&style}});
 }
 
 TEST_F(SyntheticStream, MessageSizeDoesNotChangeTheResult) {

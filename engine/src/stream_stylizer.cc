@@ -1025,13 +1025,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
                                                                        const Curve& strength,
                                                                        const StreamOptions& options) {
   StylizeOptions offline;
-  offline.elastic = options.elastic;
-  offline.stretch_range = options.stretch_range;
-  offline.stretch_step_seconds = options.stretch_step_seconds;
-  offline.tempo_weight = options.tempo_weight;
-  offline.keep_content = options.keep_content;
-  offline.content_window_seconds = options.content_window_seconds;
-  offline.smoothing_frames = options.smoothing_frames;
+  static_cast<ConverterOptions&>(offline) = options;
   offline.strength = strength;
   if (auto status = CheckStylizeRequest(model, weighted, offline); !status.ok()) return status;
   if (!options.whole_clip && !(options.max_warp_seconds > 0 && options.max_warp_seconds <= kMaxWarpSeconds))

@@ -70,15 +70,8 @@ absl::StatusOr<StylizedClip> Stylize(const Model& model, const Clip& source, con
   // The converter's core over the whole clip (stream_stylizer.h). The feet are cleaned below,
   // on the user's proportions.
   StreamOptions core;
+  static_cast<ConverterOptions&>(core) = options;
   core.whole_clip = true;
-  core.elastic = options.elastic;
-  core.stretch_range = options.stretch_range;
-  core.stretch_step_seconds = options.stretch_step_seconds;
-  core.tempo_weight = options.tempo_weight;
-  core.keep_content = options.keep_content;
-  core.content_window_seconds = options.content_window_seconds;
-  core.smoothing_frames = options.smoothing_frames;
-  core.root = options.root;
   core.clean_up_feet = false;
   auto converter = StreamStylizer::Create(model, styles, options.strength, core);
   if (!converter.ok()) return converter.status();

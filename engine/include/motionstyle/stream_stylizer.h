@@ -58,15 +58,12 @@ struct SourceStatistics {
 // every 4th frame). INVALID_ARGUMENT for a clip the model cannot read.
 absl::StatusOr<SourceStatistics> SourceStatisticsOf(const Model& model, const Clip& clip);
 
-struct StreamOptions {
-  bool elastic = true;
+// The converter's options (stylizer.h ConverterOptions) and a stream's own. In a stream the
+// smoothing's reach counts in the lookahead, and low-latency mode ignores stretch_range
+// (lengths {6, 8, 10}); RootMode::kStyleStride needs `whole_clip` (the style's stride can run
+// ahead of the frames a stream has).
+struct StreamOptions : ConverterOptions {
   bool low_latency = false;
-  double stretch_range = 0.25;             // ignored in low-latency mode (lengths {6, 8, 10})
-  double stretch_step_seconds = 2.0 / 30;
-  double tempo_weight = 2.0;
-  bool keep_content = true;
-  double content_window_seconds = 1.0;
-  double smoothing_frames = 1.0;           // Gaussian sigma; its reach counts in the lookahead
   double max_warp_seconds = 2.0;           // cap on |output time - source time|, (0, kMaxWarpSeconds]
   // Source statistics prior: a bank whose statistics stand for the source until the
   // stream's own estimate takes over (nullptr: `neutral_prior`'s), and its weight in frames.
@@ -80,18 +77,13 @@ struct StreamOptions {
   const StyleBank* neutral_prior = nullptr;
   double prior_frames = 90;
   double strength = 1;                     // initial strength, [0, 1]
-  // Foot-contact clean-up of the output, weighted by the strength, with the offline
-  // converter's code and options (foot_contact_cleanup.h FootCleaner): each output frame waits
+  // The foot clean-up in a stream (clean_up_feet, feet: the offline converter's code and
+  // options, foot_contact_cleanup.h FootCleaner): each output frame waits
   // for `foot_lookahead_frames` later ones (at least FootCleaner::MinLookahead, 6 frames with
   // the default options), and the contacts are read within them. Longer waits anchor long
   // contacts as offline does but change little (bench/RESULTS.md). Low-latency mode waits
   // the minimum and smooths no correction.
-  bool clean_up_feet = true;
-  FootCleanupOptions feet;
   int foot_lookahead_frames = 6;
-  // Where the root travels (stylizer.h); RootMode::kStyleStride needs `whole_clip` (the
-  // style's stride can run ahead of the frames a stream has).
-  RootMode root = RootMode::kSourceTime;
   // The source's statistics known in advance: whitening, symmetric mean and cadence are these
   // from the first frame on (no prior, no running estimate). Must outlive the stylizer.
   const SourceStatistics* known_source = nullptr;

@@ -44,7 +44,9 @@ enum class RootMode {
   kStyleStride,
 };
 
-struct StylizeOptions {
+// What the converter does, the same offline and in a stream (StreamOptions adds what a live
+// stream needs, StylizeOptions the strength curve), so the two are set in one place.
+struct ConverterOptions {
   bool elastic = true;               // false: the rigid method (no stretching)
   double stretch_range = 0.25;       // candidates within +-25 % of the patch length
   double stretch_step_seconds = 2.0 / 30;  // 2 frames at 30 frames/s
@@ -66,6 +68,9 @@ struct StylizeOptions {
   // Foot-contact clean-up of the result (foot_contact_cleanup.h), weighted by the strength.
   bool clean_up_feet = true;
   FootCleanupOptions feet;
+};
+
+struct StylizeOptions : ConverterOptions {
   Curve strength = Curve::Constant(1);  // 0 = the source's reconstruction, 1 = full style
 };
 
