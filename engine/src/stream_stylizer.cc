@@ -971,6 +971,13 @@ void Run(State& s, std::vector<StreamFrame>* out) {
   Trim(s);
 }
 
+// A source known to have no gait (a standing gesture: no clear cadence) keeps its own timing:
+// a walking style's elastic choices would only warp it (a wave's period by the stretch).
+void KeepTimingWithoutGait(State& s) {
+  if (!s.known || s.known->cadence > 0) return;
+  for (Track& t : s.tracks) t.lengths = {t.bank->patch_frames};
+}
+
 // A clip's statistics from the running sums of its latents (the mean and covariance as
 // FitLatentStatistics has them) and its mirror's mean latent.
 SourceStatistics FromSums(const Eigen::RowVectorXd& sum, const Eigen::MatrixXd& sum_outer, long frames,
@@ -1087,6 +1094,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     s->track_at.emplace_back();
   }
   s->layers.resize(s->masked ? s->tracks.size() : 1);
+  KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }
 
@@ -1114,6 +1122,7 @@ void StreamStylizer::Finish(std::vector<StreamFrame>* out) {
     s.known = FromSums(s.sum, s.sum_outer, s.counted, mirror_mean, Cadence(*s.layout, s.recent));
     s.whitened = Whiten(s.known->whitening, Rows(s.latent, 0, s.latent.end(), s.kernels->latent()));
     for (Track& t : s.tracks) t.search = std::make_unique<PatchSearch>(s.whitened, *t.bank);
+    KeepTimingWithoutGait(s);
   }
   Run(s, out);
 }

@@ -1,0 +1,180 @@
+// Issue 11's gesture figures: do gestures survive a walking style? dataset-1's takes of the
+// gesture kinds given (every style variant of each; take ids that are multiples of 5 are never
+// read), each stylised offline with dataset-2 walking style clips, two ways: the whole body,
+// and the style on `--parts` only (default lower-body,spine-and-head: the arms stay the
+// source's). What is read, per pair:
+// - raise kinds: the highest hand over the clip minus the head at that frame; the source's
+//   gesture counts when its hand goes above its head, and is kept when the output's does too;
+// - wave kinds: the period of the waving hand's side-to-side motion (its position relative
+//   to the chest on its main horizontal axis, the first autocorrelation peak in 0.25-2 s);
+//   kept when the output's is within 15 % of the source's.
+//
+//   MOTIONSTYLE_DATA=/work/shared/data build/bench/gesture_quality [--raise respond,call]
+//       [--wave bye,byebye] [--styles elderly_001,active_001] [--parts lower-body,spine-and-head] [--rigid]
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "absl/strings/str_split.h"
+#include "motionstyle/bvh.h"
+#include "motionstyle/rig.h"
+#include "motionstyle/stylizer.h"
+
+namespace motionstyle {
+namespace {
+
+[[noreturn]] void Die(const std::string& message) {
+  std::fprintf(stderr, "gesture_quality: %s\n", message.c_str());
+  std::exit(1);
+}
+
+template <typename T>
+T OrDie(absl::StatusOr<T> value, const std::string& what) {
+  if (!value.ok()) Die(what + ": " + std::string(value.status().message()));
+  return *std::move(value);
+}
+
+Clip Read(const std::string& path) { return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path); }
+
+// dataset-1 takes of one kind ("bye"), every style, sorted, without take ids that are
+// multiples of 5.
+std::vector<std::string> Takes(const std::string& dir, const std::string& kind) {
+  std::vector<std::string> files;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().stem().string();
+    if (name.rfind("dataset-1_" + kind + "_", 0) != 0) continue;
+    if (std::atoi(name.substr(name.rfind('_') + 1).c_str()) % 5 == 0) continue;
+    files.push_back(e.path().string());
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+struct Joints {
+  int head, chest, left_hand, right_hand;
+};
+
+// The highest hand above the head over the clip (cm; negative: never above it).
+double HandAboveHead(const Clip& clip, const Joints& j) {
+  const std::vector<Vec3> p = WorldPositions(clip);
+  const int J = clip.num_joints();
+  double best = -1e9;
+  for (int f = 0; f < clip.num_frames; ++f)
+    best = std::max(best, std::max(p[f * J + j.left_hand].y(), p[f * J + j.right_hand].y()) - p[f * J + j.head].y());
+  return best;
+}
+
+// The waving hand's side-to-side period (seconds; 0 when none is found).
+double WavePeriod(const Clip& clip, const Joints& j) {
+  const std::vector<Vec3> p = WorldPositions(clip);
+  const int J = clip.num_joints(), n = clip.num_frames;
+  double best_period = 0, best_variance = 0;
+  for (int hand : {j.left_hand, j.right_hand}) {
+    Eigen::MatrixXd xz(n, 2);
+    for (int f = 0; f < n; ++f) {
+      const Vec3 d = p[f * J + hand] - p[f * J + j.chest];
+      xz(f, 0) = d.x();
+      xz(f, 1) = d.z();
+    }
+    xz.rowwise() -= xz.colwise().mean();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> pca(xz.transpose() * xz / n);
+    const Eigen::VectorXd s = xz * pca.eigenvectors().col(1);  // the main axis
+    const double variance = s.squaredNorm() / n;
+    if (variance <= best_variance) continue;
+    // The first autocorrelation peak after it has gone negative, within 0.25-2 s.
+    const int lo = static_cast<int>(0.25 * clip.frame_rate), hi = std::min(n / 2, static_cast<int>(2 * clip.frame_rate));
+    std::vector<double> r(hi + 2, 0);
+    for (int lag = 0; lag <= hi + 1; ++lag)
+      for (int f = 0; f + lag < n; ++f) r[lag] += s[f] * s[f + lag];
+    int lag = 0;
+    bool negative = false;
+    for (int l = 1; l <= hi; ++l) {
+      if (r[l] < 0) negative = true;
+      if (negative && l >= lo && r[l] > r[l - 1] && r[l] >= r[l + 1] && r[l] > 0) {
+        lag = l;
+        break;
+      }
+    }
+    best_variance = variance;
+    best_period = lag > 0 ? lag / clip.frame_rate : 0;
+  }
+  return best_period;
+}
+
+std::vector<std::string> List(const std::string& s) { return absl::StrSplit(s, ',', absl::SkipEmpty()); }
+
+}  // namespace
+}  // namespace motionstyle
+
+int main(int argc, char** argv) {
+  using namespace motionstyle;
+  std::string raise = "respond,call", wave = "bye,byebye", styles = "elderly_001,active_001",
+              parts = "lower-body,spine-and-head";
+  bool rigid = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string flag = argv[i];
+    if (flag == "--rigid") {
+      rigid = true;
+      continue;
+    }
+    if (i + 1 >= argc) Die(flag + " needs a value");
+    ++i;
+    if (flag == "--raise") raise = argv[i];
+    else if (flag == "--wave") wave = argv[i];
+    else if (flag == "--styles") styles = argv[i];
+    else if (flag == "--parts") parts = argv[i];
+    else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --rigid)");
+  }
+  const char* env = std::getenv("MOTIONSTYLE_DATA");
+  const std::string data = env ? env : "../shared/data";
+  const std::string d1 = data + "/bandai/dataset-1", d2 = data + "/bandai/dataset-2";
+  if (!std::filesystem::is_directory(d1)) Die("no dataset-1 under " + data + ": set MOTIONSTYLE_DATA");
+  const Model model = OrDie(LoadModel(DefaultModelPath()), "model");
+  RigOptions rig_options;
+  rig_options.up = "y";
+  rig_options.units = "cm";
+  const Rig rig = OrDie(FindRig(RestClip(model.layout.skeleton, 1, model.layout.frame_rate), rig_options), "rig");
+  const Joints joints{rig.joint(Role::kHead), rig.joint(Role::kChest), rig.joint(Role::kLeftHand),
+                      rig.joint(Role::kRightHand)};
+  std::vector<StyleBank> banks;
+  for (const std::string& s : List(styles))
+    banks.push_back(OrDie(BuildStyleBank(model, Read(d2 + "/dataset-2_walk_" + s + ".bvh")), s));
+  const BodyMask mask = OrDie(MakeBodyMask(model, parts), "--parts");
+  StylizeOptions options;
+  options.elastic = !rigid;
+  std::printf("gestures against walking styles (%s)%s; the style on the whole body, and on %s only\n",
+              styles.c_str(), rigid ? ", rigid" : "", parts.c_str());
+  std::printf("%-10s %-6s %8s %8s %16s %16s\n", "kind", "test", "takes", "gesture", "kept: whole", "kept: parts");
+  for (int is_wave = 0; is_wave < 2; ++is_wave)
+    for (const std::string& kind : List(is_wave ? wave : raise)) {
+      int takes = 0, gestures = 0, pairs = 0, kept_whole = 0, kept_parts = 0;
+      for (const std::string& path : Takes(d1, kind)) {
+        const Clip source = Read(path);
+        ++takes;
+        const double want = is_wave ? WavePeriod(source, joints) : HandAboveHead(source, joints);
+        if (!(want > 0)) continue;  // no gesture to keep in this take
+        ++gestures;
+        for (const StyleBank& bank : banks) {
+          for (int masked = 0; masked < 2; ++masked) {
+            const WeightedStyle style(&bank, Curve::Constant(1), masked ? mask : BodyMask());
+            const Clip out = OrDie(Stylize(model, source, {style}, options), path).clip;
+            const double got = is_wave ? WavePeriod(out, joints) : HandAboveHead(out, joints);
+            const bool kept = is_wave ? std::abs(got - want) <= 0.15 * want : got > 0;
+            (masked ? kept_parts : kept_whole) += kept;
+          }
+          ++pairs;
+        }
+      }
+      std::printf("%-10s %-6s %8d %8d %9d of %3d %9d of %3d\n", kind.c_str(), is_wave ? "wave" : "raise", takes,
+                  gestures, kept_whole, pairs, kept_parts, pairs);
+    }
+  return 0;
+}
