@@ -194,5 +194,37 @@ TEST_F(MaskedStylize, AMaskRampsLiveFromTheUpperBodyToTheWholeBody) {
   EXPECT_LE(largest, 1.5 * source_largest);
 }
 
+// A masked stream that runs on (the demo walk looped 15 times, 4,000 frames), with a style
+// added and the parts changed on the way, holds bounded memory.
+TEST_F(MaskedStylize, AnEndlessMaskedStreamKeepsItsMemoryBounded) {
+  auto stream = *StreamStylizer::Create(model,
+                                        {{&elderly, Curve::Constant(1), *MakeBodyMask(model, "lower-body")},
+                                         {&active, Curve::Constant(1), *MakeBodyMask(model, "upper-body")}},
+                                        Curve::Constant(1), StreamOptions());
+  std::vector<StreamFrame> frames;
+  std::size_t memory_early = 0, memory_peak = 0;
+  for (int loop = 0; loop < 15; ++loop) {
+    if (loop == 5) {
+      const int added = stream->AddStyle(&elderly);
+      ASSERT_TRUE(stream->SetWeights({1, 1, 1}, 1).ok());
+      ASSERT_EQ(added, 2);
+    }
+    if (loop == 8) {
+      ASSERT_TRUE(stream->SetMasks({*MakeBodyMask(model, "legs"), *MakeBodyMask(model, "arms"), BodyMask()}, 2).ok());
+    }
+    for (int f = 0; f < source.num_frames; f += 8) {
+      frames.clear();
+      ASSERT_TRUE(stream->Push(SubClip(source, f, std::min(source.num_frames, f + 8)), &frames).ok());
+      for (const StreamFrame& frame : frames)
+        for (const Quat& q : frame.rotations) ASSERT_TRUE(q.coeffs().allFinite());
+    }
+    if (loop == 6) memory_early = stream->MemoryBytes();
+    if (loop > 6) memory_peak = std::max(memory_peak, stream->MemoryBytes());
+  }
+  std::printf("masked stream, 4,095 frames: memory %zu bytes after 1,900, at most %zu later\n", memory_early,
+              memory_peak);
+  EXPECT_LE(memory_peak, memory_early * 1.2 + 4096);
+}
+
 }  // namespace
 }  // namespace motionstyle
