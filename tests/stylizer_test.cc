@@ -122,6 +122,18 @@ TEST(Stylizer, StrengthZeroIsTheSourceReconstruction) {
   }
 }
 
+// The shortest sources: a frame for every source frame or more, finite, whatever the length.
+TEST(Stylizer, SourcesOfOneToAFewFramesGiveFrames) {
+  const StyleBank bank = Bank(Walk(2.2, 0.9, 1.0));
+  const Clip walk = Walk(1.6);
+  for (int frames : {1, 2, 3, 17}) {
+    const StylizedClip out = Stylise(SubClip(walk, 0, frames), bank, StylizeOptions());
+    EXPECT_GE(out.clip.num_frames, 1) << frames << " source frames";
+    EXPECT_EQ(out.source_time.size(), static_cast<std::size_t>(out.clip.num_frames));
+    for (const Quat& q : out.clip.rotations) ASSERT_TRUE(q.coeffs().allFinite()) << frames << " source frames";
+  }
+}
+
 TEST(Stylizer, BlendWithWeightsOneAndZeroIsTheSingleStyle) {
   const Clip source = Walk(1.6);
   const StyleBank a = Bank(Walk(2.2, 0.9, 1.0)), b = Bank(Walk(1.2, 0.2, 2.0));

@@ -24,8 +24,10 @@
 //   10 s style), no seam search (each patch cross-fades from the continuation of the
 //   previous match in the style clip instead, which needs no future frames), and the encoder
 //   and decoder see at most 2 future frames (the rest are the last known frame repeated).
-// Both read the content term as a trailing (causal) moving average, and smooth within one
-// standard deviation: every frame of reach is a frame of lookahead.
+// - The content term is a trailing (causal) moving average and the smoothing reaches one
+//   standard deviation: every frame of reach is a frame of lookahead. A whole clip centres
+//   the average and smooths over three.
+// A source known to have no gait (no clear cadence: a standing gesture) keeps its own timing.
 #pragma once
 
 #include <memory>
@@ -89,7 +91,8 @@ struct StreamOptions : ConverterOptions {
   const SourceStatistics* known_source = nullptr;
   // Offline, what Stylize runs: nothing is final before Finish, which reads the source's
   // statistics from the whole clip (as SourceStatisticsOf); the warp is not capped
-  // (max_warp_seconds is not read) and the foot clean-up reads whole contacts.
+  // (max_warp_seconds is not read), the content average is centred, the smoothing reaches
+  // three standard deviations and the foot clean-up reads whole contacts.
   bool whole_clip = false;
 };
 
