@@ -274,14 +274,16 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
 
   auto features = ToFeatures(layout, frames, s.previous_pose);
   if (!features.ok()) return features.status();
+  // The mirror serves the content term's symmetric mean only.
+  absl::StatusOr<Features> mirrored = Features();
+  if (s.options.keep_content) mirrored = ToFeatures(layout, MirrorClip(s.mirror, layout, frames), s.previous_mirrored_pose);
+  if (!mirrored.ok()) return mirrored.status();
+  // Nothing fails past here: the stream changes only now.
   const int last = frames.num_frames - 1;
   s.previous_pose = features->pose.row(last);
   // Stored normalised: the encoder's zero padding is zero in normalised units.
   const RowMatrixXf pose = s.model->normalisation.Apply(features->pose);
-  // The mirror serves the content term's symmetric mean only.
   if (s.options.keep_content) {
-    auto mirrored = ToFeatures(layout, MirrorClip(s.mirror, layout, frames), s.previous_mirrored_pose);
-    if (!mirrored.ok()) return mirrored.status();
     s.previous_mirrored_pose = mirrored->pose.row(last);
     const RowMatrixXf mirrored_pose = s.model->normalisation.Apply(mirrored->pose);
     for (int f = 0; f < frames.num_frames; ++f) s.mirrored_pose.push_back(mirrored_pose.row(f));
@@ -448,7 +450,6 @@ void AdvanceTrack(State& s, Track& track) {
       if (all_in) track.complete = true;
       break;
     }
-    // The window this patch reads, whitened with the statistics so far.
     // The window this patch reads, whitened with the statistics so far (a whole clip's
     // source is whitened once, and its products with the bank are shared: track.search).
     const LatentStatistics& stats = CurrentStatistics(s);
@@ -778,8 +779,8 @@ Eigen::RowVectorXf CombineLayers(State& s, const std::vector<RowMatrixXf>& y, in
   return cover.cwiseProduct(styled) + (Eigen::RowVectorXf::Ones(width) - cover).cwiseProduct(source);
 }
 
-// Decodes mixed rows whose decoder window is complete. A mixed row's decoder hidden row is
-// computed once, when the row is first needed, and kept for the windows that reach it.
+// With masks: decodes the source's own latents whose decoder window is complete, into
+// source_decoded (its reconstruction, by source frame).
 void DecodeSource(State& s) {
   const long end = s.latent.end();
   if (s.source_hidden.end() < end) {
@@ -797,6 +798,9 @@ void DecodeSource(State& s) {
   for (int r = 0; r < y.rows(); ++r) s.source_decoded.push_back(y.row(r));
 }
 
+// Decodes mixed rows whose decoder window is complete, every layer, and combines the layers
+// (with masks). A mixed row's decoder hidden row is computed once, when the row is first
+// needed, and kept for the windows that reach it.
 void DecodeAvailable(State& s) {
   const long end = s.layers.back().mixed.end();
   long ready = s.finished ? end : end - s.decoder_reach;
@@ -1201,6 +1205,7 @@ int StreamStylizer::AddStyle(const StyleBank* bank) {
   s.tracks.push_back(std::move(t));
   s.weights.push_back(Curve::Constant(0));
   s.track_at.emplace_back(s.output_at.end());
+  KeepTimingWithoutGait(s);
   return static_cast<int>(s.tracks.size()) - 1;
 }
 
