@@ -158,13 +158,16 @@ class Client:
     def stylize_file(self, source: str, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]],
                      out: str, *, weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
                      rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True,
-                     frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None) -> StylizeResult:
+                     frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None,
+                     parts: Optional[Sequence[str]] = None) -> StylizeResult:
         """Stylises the BVH file `source` (any humanoid rig, at the model's frame rate) with one
         style or a blend (ids, StyleInfos or BVH files, registered first) and writes `out` with
         the source's hierarchy and channels. `rig` maps the source's roles when needed;
-        `clean_up_feet=False` leaves the feet to your own IK (a shorter lookahead)."""
+        `clean_up_feet=False` leaves the feet to your own IK (a shorter lookahead); `parts`
+        gives each style its body parts ("lower-body", "legs,arms", ...; the proto's
+        WeightedStyle.parts), the rest of the body keeping the source's motion."""
         bvh = read_bvh(source)
-        result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid,
+        result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid, parts=parts,
                                   low_latency=low_latency, clean_up_feet=clean_up_feet,
                                   frames_per_message=frames_per_message, rig=rig, name=source)
         with open(out, "w", encoding="utf-8") as f:
@@ -175,7 +178,8 @@ class Client:
                     weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
                     rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True,
                     frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None, name: str = "the clip",
-                    on_frame: Optional[Callable[[pb.OutputFrame], None]] = None) -> StylizeResult:
+                    on_frame: Optional[Callable[[pb.OutputFrame], None]] = None,
+                    parts: Optional[Sequence[str]] = None) -> StylizeResult:
         """stylize_file on a clip in memory (read_bvh, parse_bvh, or built by a tool such as the
         Blender add-on): returns the output frames, in `bvh`'s hierarchy and channel layout,
         without writing a file. `name` labels the clip in error messages; `on_frame` is called
@@ -185,9 +189,12 @@ class Client:
             raise ValueError(f"{name}: {bvh.frame_rate:g} frames/s, the server's model takes {info.frame_rate:g}: "
                              f"resample it first (motionstyle-client stylize does)")
         styles = [style] if isinstance(style, (str, pb.StyleInfo)) else list(style)
+        if parts is not None and len(parts) != len(styles):
+            raise ValueError(f"parts: expected {len(styles)} (one per style), got {len(parts)}")
         config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency, no_foot_cleanup=not clean_up_feet)
         for i, s in enumerate(styles):
-            config.styles.add(style_id=self._style_id(s), weight=weights[i] if weights else 1.0)
+            config.styles.add(style_id=self._style_id(s), weight=weights[i] if weights else 1.0,
+                              parts=parts[i] if parts else "")
         if strength is not None:
             config.strength, config.has_strength = strength, True
         if not _same_layout(info.skeleton, bvh):

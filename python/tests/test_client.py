@@ -109,6 +109,19 @@ class ServerTest(unittest.TestCase):
         self.assertEqual(caught.exception.code(), grpc.StatusCode.NOT_FOUND)
         self.assertIn("register it and retry", caught.exception.details())
 
+    def test_layered_styles_on_body_parts(self):
+        elderly = os.path.join(EXAMPLES, "dataset-2_walk_elderly_009.bvh")
+        out = os.path.join(self.out_dir.name, "layered.bvh")
+        result = self.client.stylize_file(SOURCE, [elderly, STYLE], out, parts=["lower-body", "upper-body"])
+        self.assertGreater(len(result.frames), 100)
+        self.assertEqual(len(read_bvh(out).frames), len(result.frames))
+        with self.assertRaises(grpc.RpcError) as caught:
+            self.client.stylize_file(SOURCE, STYLE, out, parts=["torso"])
+        self.assertEqual(caught.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn("unknown body part 'torso'", caught.exception.details())
+        with self.assertRaises(ValueError):
+            self.client.stylize_file(SOURCE, STYLE, out, parts=["legs", "arms"])
+
     def test_errors_carry_the_servers_code_and_message(self):
         with self.assertRaises(grpc.RpcError) as caught:
             self.client.register_style("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n}\nMOTION\nFrames: 1\nFrame Time: 0\n")
