@@ -478,6 +478,7 @@ TEST(Curve, ConstantRampAndCheck) {
 
   const Curve step = Curve::Ramp(0, 1, 2, 0);
   EXPECT_DOUBLE_EQ(step.At(1.999), 0);
+  EXPECT_DOUBLE_EQ(step.At(2), 1);  // the new value from the step's own time on (a live control's)
   EXPECT_DOUBLE_EQ(step.At(2.001), 1);
 
   EXPECT_NE(Curve({{1.0, 0.0}, {0.5, 1.0}}).Check(), "");

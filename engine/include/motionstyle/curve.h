@@ -13,7 +13,7 @@ class Curve {
   // The same value at every time.
   static Curve Constant(double value);
   // `from` until `start` seconds, then linearly to `to` over `duration` seconds (a step when
-  // duration is 0), `to` afterwards.
+  // duration is 0: `to` from `start` itself on), `to` afterwards.
   static Curve Ramp(double from, double to, double start, double duration);
   // Piecewise linear through (seconds, value) knots sorted by time, constant outside them.
   explicit Curve(std::vector<std::pair<double, double>> knots) : knots_(std::move(knots)) {}
