@@ -7,6 +7,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_split.h"
+#include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
 
 namespace motionstyle {
@@ -87,12 +88,8 @@ absl::StatusOr<BodyMask> MakeBodyMask(const Model& model, std::string_view spec)
   if (spec.empty() || spec == "whole-body") return mask;
   const Skeleton& skeleton = model.layout.skeleton;
   const int J = skeleton.num_joints();
-  RigOptions options;
-  options.up = "y";
-  options.units = "cm";
-  auto rig = FindRig(RestClip(skeleton, 1, model.layout.frame_rate), options);
-  if (!rig.ok())
-    return absl::FailedPreconditionError(absl::StrCat("the model's skeleton has no humanoid rig: ", rig.status().message()));
+  auto rig = ModelRig(model);
+  if (!rig.ok()) return rig.status();
   // Each joint's role: its own, else its nearest ancestor's (the root's: the pelvis).
   std::vector<int> role(J, static_cast<int>(R::kPelvis));
   for (int j = 0; j < J; ++j) {

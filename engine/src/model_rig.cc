@@ -6,14 +6,19 @@
 
 namespace motionstyle {
 
-absl::StatusOr<RigPose> ModelRigPose(const Model& model) {
-  const FeatureLayout& layout = model.layout;
-  const Clip rest = RestClip(layout.skeleton, 1, layout.frame_rate);
+absl::StatusOr<Rig> ModelRig(const Model& model) {
   RigOptions options;
   options.up = "y";
   options.units = "cm";
-  auto rig = FindRig(rest, options);
+  auto rig = FindRig(RestClip(model.layout.skeleton, 1, model.layout.frame_rate), options);
   if (!rig.ok()) return absl::FailedPreconditionError("the model's own skeleton has no humanoid rig: " + std::string(rig.status().message()));
+  return rig;
+}
+
+absl::StatusOr<RigPose> ModelRigPose(const Model& model) {
+  const FeatureLayout& layout = model.layout;
+  auto rig = ModelRig(model);
+  if (!rig.ok()) return rig.status();
   std::vector<Quat> local(layout.skeleton.num_joints(), Quat::Identity());
   for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) local[layout.rotating_joints[i]] = layout.reference[i];
   return MakeRigPose(layout.skeleton, *rig, std::move(local));

@@ -1,6 +1,7 @@
 #include "motionstyle/stream_stylizer.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -9,6 +10,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "motionstyle/arm_reach.h"
 #include "motionstyle/elastic_patch_matcher.h"
 #include "motionstyle/features.h"
 #include "motionstyle/foot_contact_cleanup.h"
@@ -40,6 +42,9 @@ constexpr int kMirrorBlock = 32;
 constexpr int kMirrorStride = 4;
 constexpr long kSymmetricDelay = 64;
 constexpr double kSymmetricPriorFrames = 30;
+// The gesture term holds an arm's weight this many frames after its hand came back near the
+// style's hands.
+constexpr long kGestureHold = 15;
 
 // Frames indexed from a moving base: older frames are dropped once nothing needs them, so
 // an endless stream holds a bounded window.
@@ -178,6 +183,12 @@ struct StreamStylizer::State {
   Window<Eigen::RowVectorXf> mirrored_pose;
   Window<double> x, z, heading, height;
   Window<double> distance;           // travelled along the root's path on the ground
+  // The gesture term (keep_gestures): the arms' chains, each source frame's hands, and how
+  // much of a gesture each arm makes at each source frame against the styles (their blend
+  // weights' mix, read as the mixer reaches the frame; then held, ReadGestures).
+  std::optional<ArmChains> arms;
+  Window<ArmReachRow> reach;
+  Window<std::array<float, 2>> gesture_raw, gesture;
   Window<Eigen::RowVectorXf> latent;
   Eigen::RowVectorXf previous_pose;  // exp-maps of the last frame, for continuity
   Eigen::RowVectorXf previous_mirrored_pose;
@@ -283,6 +294,8 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
   s.previous_pose = features->pose.row(last);
   // Stored normalised: the encoder's zero padding is zero in normalised units.
   const RowMatrixXf pose = s.model->normalisation.Apply(features->pose);
+  if (s.arms)
+    for (int f = 0; f < frames.num_frames; ++f) s.reach.push_back(ArmReach(layout, *s.arms, features->pose.row(f)));
   if (s.options.keep_content) {
     s.previous_mirrored_pose = mirrored->pose.row(last);
     const RowMatrixXf mirrored_pose = s.model->normalisation.Apply(mirrored->pose);
@@ -678,9 +691,46 @@ std::vector<double> NormalisedWeights(const State& s, double seconds) {
   return w;
 }
 
+// Reads the gesture term of the source frames up to `last`, each once and in order: each
+// arm's gesture weight (arm_reach.h) against every style with a weight, mixed by the blend
+// weights at that frame.
+void ReadGestures(State& s, long last) {
+  if (!s.arms) return;
+  // Each frame's own weights, as far as the frames go.
+  for (long f = s.gesture_raw.end(); f < s.reach.end(); ++f) {
+    const std::vector<double> w = NormalisedWeights(s, f / s.fps);
+    std::array<float, 2> g = {0, 0};
+    for (std::size_t i = 0; i < w.size(); ++i)
+      if (w[i] > 0)
+        for (int arm = 0; arm < 2; ++arm)
+          g[arm] += static_cast<float>(w[i]) * GestureWeight(s.tracks[i].bank->arm_reach, s.reach[f], arm,
+                                                              s.options.gesture_near, s.options.gesture_far);
+    s.gesture_raw.push_back(g);
+  }
+  // Held over the gesture: the largest within kGestureHold frames back and the encoder's
+  // reach ahead (frames a stream always has), so a wave's low points keep the source's arm.
+  for (long f = s.gesture.end(); f <= last && f < s.reach.end(); ++f) {
+    std::array<float, 2> g = {0, 0};
+    const long to = std::min(f + s.encoder_reach, s.gesture_raw.end() - 1);
+    for (long u = std::max(f - kGestureHold, s.gesture_raw.begin()); u <= to; ++u)
+      for (int arm = 0; arm < 2; ++arm) g[arm] = std::max(g[arm], s.gesture_raw[u][arm]);
+    s.gesture.push_back(g);
+  }
+}
+
+// Each arm's gesture weight at source frame `f` (fractional, within the frames read).
+std::array<float, 2> GestureAt(const State& s, double f) {
+  if (s.gesture.size() == 0) return {0, 0};
+  const long i = std::clamp(static_cast<long>(std::floor(f)), s.gesture.begin(), s.gesture.end() - 1);
+  if (i + 1 >= s.gesture.end()) return s.gesture[i];
+  const float a = static_cast<float>(std::clamp(f - i, 0.0, 1.0));
+  return {(1 - a) * s.gesture[i][0] + a * s.gesture[i + 1][0], (1 - a) * s.gesture[i][1] + a * s.gesture[i + 1][1]};
+}
+
 // The styles' hold on the gait (timing, root height and stride) at `seconds`: `weights`, the
 // blend weights times each style's share of the legs, normalised, and `share`, the largest
-// share of the legs among the styles with a weight (1 without masks; 0: the source's gait).
+// share of the legs among the styles with a weight (1 without masks; 0: the source's gait),
+// less the gesture the arms make (a gesture keeps the source's timing).
 struct Gait {
   std::vector<double> weights;
   double share = 0;
@@ -696,6 +746,8 @@ Gait GaitAt(const State& s, double seconds) {
   }
   if (!(total > 1e-9)) return {};
   for (double& v : g.weights) v /= total;
+  const std::array<float, 2> gesture = GestureAt(s, seconds * s.fps);
+  g.share *= 1 - std::max(gesture[0], gesture[1]);
   return g;
 }
 
@@ -713,6 +765,7 @@ void Mix(State& s) {
       s.output_at.push_back(0);
       continue;
     }
+    ReadGestures(s, f);
     const double mid = (f - 0.5) / s.fps;
     const Gait gait = GaitAt(s, mid);
     const double a = s.strength.At(mid) * gait.share;
@@ -849,6 +902,23 @@ double StrideFrame(State& s, long t) {
   return frame;
 }
 
+// The gesture term on output frame t's pose: each arm toward the source's own (arm_reach.h
+// MoveArmToward) by its gesture weight times the style's share of it (the strength; with
+// masks, the upper arm's share).
+void KeepGestures(const State& s, long t, Eigen::RowVectorXf* pose) {
+  if (!s.arms) return;
+  const double source = s.mixed_source[t];
+  const std::array<float, 2> g = GestureAt(s, source);
+  if (!(g[0] > 0 || g[1] > 0)) return;
+  const Eigen::RowVectorXf own = s.model->normalisation.Undo(RowMatrixXf(RowAt(s.pose, source)));
+  for (int a = 0; a < 2; ++a) {
+    const ArmChains::Arm& arm = s.arms->arms[a];
+    const int upper = arm.rotating[arm.upper];
+    const float share = s.masked ? s.decoded_share[t][3 * upper] : static_cast<float>(s.strength.At(source / s.fps));
+    if (g[a] * share > 0) MoveArmToward(*s.layout, *s.arms, a, g[a] * share, own, pose);
+  }
+}
+
 // Emits every output frame whose smoothing window is decoded.
 void Emit(State& s, std::vector<StreamFrame>* out) {
   const long ready = s.finished ? s.decoded.end() : s.decoded.end() - s.smoothing_reach;
@@ -873,11 +943,12 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
         const Eigen::RowVectorXf& a = s.decoded_share[t];
         pose += a.cwiseProduct(smooth - pose);
       } else {
-        const float a = static_cast<float>(s.mixed_strength[t]);
+        const float a = static_cast<float>(s.strength.At(s.mixed_source[t] / s.fps));
         pose = (1 - a) * pose + a * smooth;
       }
     }
     const double source = s.mixed_source[t];
+    KeepGestures(s, t, &pose);
     const double root_frame = s.options.root == RootMode::kStyleStride ? StrideFrame(s, t) : source;
     StreamFrame frame;
     frame.source_time = source / s.fps;
@@ -928,6 +999,9 @@ void Trim(State& s) {
     s.height.DropBefore(oldest_needed);
     s.source_hidden.DropBefore(oldest_needed);
     s.source_decoded.DropBefore(oldest_needed);
+    s.reach.DropBefore(oldest_needed);
+    s.gesture.DropBefore(oldest_needed);
+    s.gesture_raw.DropBefore(oldest_needed - kGestureHold);
     s.distance.DropBefore(std::min(oldest_needed, s.distance_cursor));
     s.latent.DropBefore(oldest_needed);
     s.latent_trailing_sum.DropBefore(oldest_needed);
@@ -1098,6 +1172,8 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     s->track_at.emplace_back();
   }
   s->layers.resize(s->masked ? s->tracks.size() : 1);
+  if (options.keep_gestures)
+    if (auto arms = FindArmChains(model); arms.ok()) s->arms = *std::move(arms);
   KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }
@@ -1253,6 +1329,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   for (const State::Layer& layer : s.layers)
     bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
   bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
+  bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)

@@ -61,7 +61,7 @@ int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) /
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
-                          whitened.size() + height.size() + speed.size() + patch_norm.size()) +
+                          whitened.size() + height.size() + speed.size() + arm_reach.size() + patch_norm.size()) +
          sizeof(int) * patch_start.size();
 }
 
@@ -109,6 +109,10 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
       bank.height.push_back(static_cast<float>(f->trajectory(i, kHeight)));
       bank.speed.push_back(static_cast<float>(std::hypot(f->trajectory(i, kForwardVelocity), f->trajectory(i, kLeftVelocity))));
     }
+  if (auto chains = FindArmChains(model); chains.ok()) {
+    bank.arm_reach.resize(2 * clip.num_frames, kArmReachValues);
+    bank.arm_reach << ArmReachOf(layout, *chains, features->pose), ArmReachOf(layout, *chains, mirrored->pose);
+  }
   BuildPatches(&bank);
   return bank;
 }
@@ -134,6 +138,7 @@ TensorFile StyleBankToTensorFile(const StyleBank& bank) {
                                std::vector<double>(bank.height.begin(), bank.height.end()));
   file.tensors["speed"] = F32({static_cast<std::int64_t>(bank.speed.size())},
                               std::vector<double>(bank.speed.begin(), bank.speed.end()));
+  if (bank.arm_reach.rows() > 0) file.tensors["arm_reach"] = F32({bank.arm_reach.rows(), kArmReachValues}, Values(bank.arm_reach));
   file.metadata["format"] = kFormat;
   file.metadata["version"] = std::to_string(kVersion);
   file.metadata["model_id"] = bank.model_id;
@@ -213,6 +218,10 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
   bank.whitened = matrix(*whitened, frames, latent);
   bank.height.assign(height->values.begin(), height->values.end());
   bank.speed.assign(speed->values.begin(), speed->values.end());
+  if (const Tensor* arm_reach = tensor("arm_reach")) {  // optional: banks saved before it have none
+    if (auto s = expect(arm_reach, "arm_reach", {frames, kArmReachValues}); !s.ok()) return s;
+    bank.arm_reach = matrix(*arm_reach, frames, kArmReachValues);
+  }
   BuildPatches(&bank);
   return bank;
 }

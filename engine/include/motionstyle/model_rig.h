@@ -27,6 +27,10 @@ struct RigBinding {
   double model_floor = 0;    // the model's (0: the training data's floor)
 };
 
+// The humanoid roles of the model's own skeleton (+Y up, centimetres). FAILED_PRECONDITION
+// when it has none.
+absl::StatusOr<Rig> ModelRig(const Model& model);
+
 // The model's own rig: the bundled naming convention on its skeleton, +Y up, centimetres,
 // with the layout's reference (mean training) pose as its reference pose.
 absl::StatusOr<RigPose> ModelRigPose(const Model& model);

@@ -9,6 +9,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "motionstyle/arm_reach.h"
 #include "motionstyle/autoencoder.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/latent_statistics.h"
@@ -44,6 +45,10 @@ struct StyleBank {
   // Horizontal root speed per frame of `whitened` (length units per frame): the style's own
   // speed over ground, for RootMode::kStyleStride.
   std::vector<float> speed;
+  // Per frame of `whitened`: where the hands are (arm_reach.h), for the converter's gesture
+  // term. Empty in banks saved before it existed (version 1 files without the tensor): the
+  // converter then keeps no gestures against this style.
+  ArmReachRows arm_reach;
   // The patches: every window of L frames (stride 1) that lies inside the clip or inside the
   // mirror, by the row of `whitened` where it begins, and the Euclidean length of its
   // L x latent values (for cosine similarity). Derived from `whitened`; not serialised.
@@ -72,7 +77,7 @@ std::string StyleIdOf(const std::string& model_id, const Clip& canonical);
 // depend on it): a low-latency stream's shorter patches from a cached bank.
 StyleBank WithPatchFrames(const StyleBank& bank, int patch_frames);
 
-// The serialised form (statistics, whitened latents, heights, speeds and the facts above) and back;
+// The serialised form (statistics, whitened latents, heights, speeds, hands and the facts above) and back;
 // patches are rebuilt on load. `source` names the file in errors.
 TensorFile StyleBankToTensorFile(const StyleBank& bank);
 absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const std::string& source);

@@ -61,6 +61,15 @@ struct ConverterOptions {
   // while the style's own symmetric posture is kept.
   bool keep_content = true;
   double content_window_seconds = 1.0;
+  // Gestures the style clip has nothing like (arm_reach.h): where a hand of the source is
+  // farther than `gesture_near` arm lengths from every hand of the style clip (and its
+  // mirror), that arm moves toward the source's own rotations, fully beyond `gesture_far`, by
+  // the style's share of it; and while a gesture lasts the output keeps the source's timing,
+  // root height and stride (a wave keeps its period, the style's steps do not warp it). A
+  // walk's hands against a walking style stay within `gesture_near` (bench/RESULTS.md).
+  bool keep_gestures = true;
+  double gesture_near = 0.4;
+  double gesture_far = 0.75;
   // Gaussian smoothing of the decoded rotations over time (standard deviation in frames),
   // weighted by the strength. The decoder adds jitter; 0 turns it off.
   double smoothing_frames = 1.0;
