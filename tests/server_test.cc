@@ -26,7 +26,9 @@
 
 #include "channel_layout.h"
 #include "grpc/health/v1/health.grpc.pb.h"
+#include "motionstyle/arm_reach.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/features.h"
 #include "motionstyle/metrics.h"
 #include "motionstyle/metrics_scrape.h"
 #include "motionstyle/stream_stylizer.h"
@@ -1261,6 +1263,42 @@ TEST(ServerRealDataTest, FeetAreCleanedUnlessTheConfigSaysNot) {
   std::printf("foot skating: real %.1f, streamed %.1f, streamed without the clean-up %.1f cm/s; lookahead %d and %d "
               "frames\n", real, skating, raw_skating, cleaned.lookahead, raw.lookahead);
   EXPECT_LT(skating, 0.8 * raw_skating);
+}
+
+// The gesture term through the server: a wave keeps the input's raised arm against a walking
+// style, unless the config sets no_gesture_keeping. On the bundled demo clips.
+TEST(ServerGestureTest, AWaveKeepsItsRaisedArmUnlessTheConfigSaysNot) {
+  const Clip source = OnDefaultLayout(testing::ExampleClip("dataset-1_bye_active_001.bvh"));
+  const Clip style_clip = OnDefaultLayout(testing::ExampleClip("dataset-2_walk_active_001.bvh"));
+  auto server = TestServer::Start();
+  ASSERT_NE(server, nullptr);
+  auto stub = server->Stub();
+  v1::StylizeConfig config = ConfigFor(MustRegister(*stub, style_clip)), off_config = config;
+  off_config.set_no_gesture_keeping(true);
+  const StreamResult kept = RunStream(*stub, config, source, 8), lost = RunStream(*stub, off_config, source, 8);
+  ASSERT_TRUE(kept.status.ok() && lost.status.ok()) << kept.status.error_message() << lost.status.error_message();
+  const ArmChains arms = *FindArmChains(TheModel());
+  // How far the output's waving hand (the input's higher one) is from the input's at the input
+  // time each frame shows, in arm lengths, over the frames. (In the chest's frame: the styled
+  // chest leans otherwise, so the arm, kept in the body's frame, reads some way off.)
+  auto reach = [&](const Clip& clip) {
+    return ArmReachOf(TheModel().layout, arms, ToFeatures(TheModel().layout, clip)->pose);
+  };
+  const ArmReachRows input = reach(source);
+  const int waving = input.col(4).mean() > input.col(1).mean() ? 3 : 0;
+  auto apart = [&](const StreamResult& result) {
+    const ArmReachRows out = reach(OutputClip(result.frames));
+    double sum = 0;
+    for (int f = 0; f < out.rows(); ++f) {
+      const long i = std::clamp(std::lround(result.frames[f].source_time() * source.frame_rate), 0L, input.rows() - 1L);
+      sum += (out.row(f).segment<3>(waving) - input.row(i).segment<3>(waving)).norm();
+    }
+    return sum / out.rows();
+  };
+  const double with = apart(kept), without = apart(lost);
+  std::printf("waving hand from the input's (arm lengths): streamed %.3f, with no_gesture_keeping %.3f\n", with, without);
+  EXPECT_LT(with, 0.3);
+  EXPECT_GT(without, 2 * with);
 }
 
 }  // namespace

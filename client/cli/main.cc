@@ -34,7 +34,7 @@ struct StylizeArgs {
   std::vector<std::string> styles, parts;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::optional<double> strength;
-  bool realtime = false, rigid = false, low_latency = false, no_feet = false;
+  bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false;
   std::string map;
   ms::RigOptions rig;
 };
@@ -68,6 +68,9 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_flag("--rigid", a->rigid, "no elastic stretching (keeps the source's timing)");
   cmd->add_flag("--low-latency", a->low_latency, "the server's low-latency mode (smaller lookahead)");
   cmd->add_flag("--no-clean-feet", a->no_feet, "no foot-contact clean-up on the server (smaller lookahead, feet slide)");
+  cmd->add_flag("--no-keep-gestures", a->no_gestures,
+                "let the style take the arms everywhere (by default a wave or a raise the style clip has "
+                "nothing like keeps the input's arm and timing)");
   cmd->add_option("--max-warp", a->max_warp, "cap on accumulated elastic drift, e.g. 2s (0: server default)");
   cmd->add_option("--parts", a->parts,
                   "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
@@ -89,6 +92,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.rigid = a.rigid;
   options.low_latency = a.low_latency;
   options.clean_up_feet = !a.no_feet;
+  options.keep_gestures = !a.no_gestures;
   options.realtime = a.realtime;
   auto rig = ReadRigOptions(a.map, a.rig);
   if (!rig.ok()) return Fail(rig.status());

@@ -61,7 +61,7 @@ void AddStylizeCommand(CLI::App& app) {
                 time_map;
     std::vector<std::string> styles, parts;
     std::vector<double> weights;
-    bool rigid = false, no_content = false, no_feet = false;
+    bool rigid = false, no_content = false, no_feet = false, no_gestures = false;
     StylizeOptions options;
     RigArgs rig, style_rig;
   };
@@ -91,6 +91,15 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_option("--smoothing", args->options.smoothing_frames, "Gaussian smoothing of rotations (frames, 0 = off)")
       ->capture_default_str();
   cmd->add_flag("--no-clean-feet", args->no_feet, "Skip the foot-contact clean-up (two-bone IK on contacts)");
+  cmd->add_flag("--no-keep-gestures", args->no_gestures,
+                "Let the style take the arms everywhere (by default an arm whose hand is far from every hand of "
+                "the style clip, a wave or a raise, keeps the source's motion and timing)");
+  cmd->add_option("--gesture-near", args->options.gesture_near,
+                  "Gesture term: a hand within this many arm lengths of a style clip's hand takes the style")
+      ->capture_default_str();
+  cmd->add_option("--gesture-far", args->options.gesture_far,
+                  "Gesture term: a hand this many arm lengths from every style hand keeps the source's arm")
+      ->capture_default_str();
   cmd->add_option("--foot-strength", args->options.feet.strength, "Pull of the foot clean-up during contacts (0..1)")
       ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   cmd->add_option("--root", args->root, "source: root on the source path at the warped time; "
@@ -118,6 +127,7 @@ void AddStylizeCommand(CLI::App& app) {
     options.elastic = !args->rigid;
     options.keep_content = !args->no_content;
     options.clean_up_feet = !args->no_feet;
+    options.keep_gestures = !args->no_gestures;
     options.root = args->root == "stride" ? RootMode::kStyleStride : RootMode::kSourceTime;
     options.strength = ParseCurve(args->strength, "--strength");
 
