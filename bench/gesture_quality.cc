@@ -5,7 +5,8 @@
 // source's). What is read, per pair:
 // - raise kinds: the highest hand over the clip minus the head at that frame; the source's
 //   gesture counts when its hand goes above its head, and is kept when the output's does too;
-// - wave kinds: the period of the waving hand's side-to-side motion (its position relative
+// - wave kinds: the period of the waving hand's side-to-side motion (the source's hand that
+//   moves most, the same hand in the output; its position relative
 //   to the chest on its main horizontal axis, the first autocorrelation peak in 0.25-2 s);
 //   kept when the output's is within 15 % of the source's.
 //
@@ -24,6 +25,7 @@
 
 #include "absl/strings/str_split.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
 #include "motionstyle/stylizer.h"
 
@@ -72,12 +74,15 @@ double HandAboveHead(const Clip& clip, const Joints& j) {
   return best;
 }
 
-// The waving hand's side-to-side period (seconds; 0 when none is found).
-double WavePeriod(const Clip& clip, const Joints& j) {
+// The waving hand's side-to-side period (seconds; 0 when none is found): of the hand that
+// moves most (*hand: which, -1 to find it), else of *hand.
+double WavePeriod(const Clip& clip, const Joints& j, int* waving) {
   const std::vector<Vec3> p = WorldPositions(clip);
   const int J = clip.num_joints(), n = clip.num_frames;
   double best_period = 0, best_variance = 0;
+  const int given = *waving;
   for (int hand : {j.left_hand, j.right_hand}) {
+    if (given >= 0 && hand != given) continue;
     Eigen::MatrixXd xz(n, 2);
     for (int f = 0; f < n; ++f) {
       const Vec3 d = p[f * J + hand] - p[f * J + j.chest];
@@ -105,6 +110,7 @@ double WavePeriod(const Clip& clip, const Joints& j) {
     }
     best_variance = variance;
     best_period = lag > 0 ? lag / clip.frame_rate : 0;
+    *waving = hand;
   }
   return best_period;
 }
@@ -118,11 +124,12 @@ int main(int argc, char** argv) {
   using namespace motionstyle;
   std::string raise = "respond,call", wave = "bye,byebye", styles = "elderly_001,active_001",
               parts = "lower-body,spine-and-head";
-  bool rigid = false;
+  bool rigid = false, no_gestures = false, verbose = false;
+  double near = StylizeOptions().gesture_near, far = StylizeOptions().gesture_far;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
-    if (flag == "--rigid") {
-      rigid = true;
+    if (flag == "--rigid" || flag == "--no-gestures" || flag == "--verbose") {
+      (flag == "--rigid" ? rigid : flag == "--verbose" ? verbose : no_gestures) = true;
       continue;
     }
     if (i + 1 >= argc) Die(flag + " needs a value");
@@ -131,25 +138,28 @@ int main(int argc, char** argv) {
     else if (flag == "--wave") wave = argv[i];
     else if (flag == "--styles") styles = argv[i];
     else if (flag == "--parts") parts = argv[i];
-    else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --rigid)");
+    else if (flag == "--gesture-near") near = std::atof(argv[i]);
+    else if (flag == "--gesture-far") far = std::atof(argv[i]);
+    else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --gesture-near, --gesture-far, --rigid, --no-gestures, --verbose)");
   }
   const char* env = std::getenv("MOTIONSTYLE_DATA");
   const std::string data = env ? env : "../shared/data";
   const std::string d1 = data + "/bandai/dataset-1", d2 = data + "/bandai/dataset-2";
   if (!std::filesystem::is_directory(d1)) Die("no dataset-1 under " + data + ": set MOTIONSTYLE_DATA");
   const Model model = OrDie(LoadModel(DefaultModelPath()), "model");
-  RigOptions rig_options;
-  rig_options.up = "y";
-  rig_options.units = "cm";
-  const Rig rig = OrDie(FindRig(RestClip(model.layout.skeleton, 1, model.layout.frame_rate), rig_options), "rig");
+  const Rig rig = OrDie(ModelRig(model), "rig");
   const Joints joints{rig.joint(Role::kHead), rig.joint(Role::kChest), rig.joint(Role::kLeftHand),
                       rig.joint(Role::kRightHand)};
   std::vector<StyleBank> banks;
-  for (const std::string& s : List(styles))
+  const std::vector<std::string> bank_names = List(styles);
+  for (const std::string& s : bank_names)
     banks.push_back(OrDie(BuildStyleBank(model, Read(d2 + "/dataset-2_walk_" + s + ".bvh")), s));
   const BodyMask mask = OrDie(MakeBodyMask(model, parts), "--parts");
   StylizeOptions options;
   options.elastic = !rigid;
+  options.keep_gestures = !no_gestures;
+  options.gesture_near = near;
+  options.gesture_far = far;
   std::printf("gestures against walking styles (%s)%s; the style on the whole body, and on %s only\n",
               styles.c_str(), rigid ? ", rigid" : "", parts.c_str());
   std::printf("%-10s %-6s %8s %8s %16s %16s\n", "kind", "test", "takes", "gesture", "kept: whole", "kept: parts");
@@ -159,16 +169,21 @@ int main(int argc, char** argv) {
       for (const std::string& path : Takes(d1, kind)) {
         const Clip source = Read(path);
         ++takes;
-        const double want = is_wave ? WavePeriod(source, joints) : HandAboveHead(source, joints);
+        int waving = -1;  // the source's waving hand, measured in the outputs too
+        const double want = is_wave ? WavePeriod(source, joints, &waving) : HandAboveHead(source, joints);
         if (!(want > 0)) continue;  // no gesture to keep in this take
         ++gestures;
         for (const StyleBank& bank : banks) {
           for (int masked = 0; masked < 2; ++masked) {
             const WeightedStyle style(&bank, Curve::Constant(1), masked ? mask : BodyMask());
             const Clip out = OrDie(Stylize(model, source, {style}, options), path).clip;
-            const double got = is_wave ? WavePeriod(out, joints) : HandAboveHead(out, joints);
+            int hand = waving;
+            const double got = is_wave ? WavePeriod(out, joints, &hand) : HandAboveHead(out, joints);
             const bool kept = is_wave ? std::abs(got - want) <= 0.15 * want : got > 0;
             (masked ? kept_parts : kept_whole) += kept;
+            if (verbose && !kept)
+              std::printf("  lost (%s): %s with %s: source %.2f, output %.2f\n", masked ? "parts" : "whole",
+                          std::filesystem::path(path).stem().c_str(), bank_names[&bank - banks.data()].c_str(), want, got);
           }
           ++pairs;
         }

@@ -43,7 +43,8 @@ Clip Slice(const Clip& clip, int from, int count) {
   return out;
 }
 
-// Arguments: frames per message, low latency (0/1), foot clean-up (0/1).
+// Arguments: frames per message, low latency (0/1), foot clean-up (0/1), and optionally the
+// gesture term (0: off; default on).
 void BM_Stream(benchmark::State& state) {
   omp_set_num_threads(1);
   Eigen::setNbThreads(1);
@@ -59,6 +60,7 @@ void BM_Stream(benchmark::State& state) {
   StreamOptions options;
   options.low_latency = low_latency;
   options.clean_up_feet = state.range(2) != 0;
+  options.keep_gestures = state.range(3) != 0;
   auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
   std::vector<StreamFrame> out;
   long frames = 0;
@@ -73,7 +75,8 @@ void BM_Stream(benchmark::State& state) {
   state.counters["stream_bytes"] = static_cast<double>(stream->MemoryBytes());
   state.SetLabel(std::string("products on ") + WindowKernels::InstructionSet());
 }
-BENCHMARK(BM_Stream)->ArgsProduct({{1, 8}, {0, 1}, {1, 0}});
+BENCHMARK(BM_Stream)->ArgsProduct({{1, 8}, {0, 1}, {1, 0}, {1}});
+BENCHMARK(BM_Stream)->Args({1, 0, 1, 0})->Args({8, 0, 1, 0});
 
 }  // namespace
 }  // namespace motionstyle

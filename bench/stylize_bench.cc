@@ -125,12 +125,13 @@ void BM_StylizeVariant(benchmark::State& state) {
     case 1: state.SetLabel("no foot clean-up"); options.clean_up_feet = false; break;
     case 2: state.SetLabel("no content term, no smoothing"); options.keep_content = false; options.smoothing_frames = 0; break;
     case 3: state.SetLabel("lower-body mask"); break;
+    case 4: state.SetLabel("no gesture term"); options.keep_gestures = false; break;
   }
   const WeightedStyle style(&bank, Curve::Constant(1),
                             state.range(0) == 3 ? *MakeBodyMask(DefaultModel(), "lower-body") : BodyMask());
   for (auto _ : state) benchmark::DoNotOptimize(Stylize(DefaultModel(), source, {style}, options));
 }
-BENCHMARK(BM_StylizeVariant)->DenseRange(0, 3)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StylizeVariant)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 
 // The search alone: ours (per patch, one product of its window's rows with the bank's
 // frames, then L interpolated entries per candidate and patch) against direct loops over
