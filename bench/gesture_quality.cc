@@ -1,23 +1,31 @@
 // Issue 11's gesture figures: do gestures survive a walking style? dataset-1's takes of the
 // gesture kinds given (every style variant of each; take ids that are multiples of 5 are never
-// read), each stylised offline with dataset-2 walking style clips, two ways: the whole body,
-// and the style on `--parts` only (default lower-body,spine-and-head: the arms stay the
-// source's). What is read, per pair:
+// read), each stylised offline with dataset-2 walking style clips, two ways: the whole body
+// (where the converter's gesture term, ConverterOptions::keep_gestures, decides what to keep;
+// --no-gestures turns it off), and the style on `--parts` only (default lower-body: the arms
+// stay the source's). What is read, per pair:
 // - raise kinds: the highest hand over the clip minus the head at that frame; the source's
 //   gesture counts when its hand goes above its head, and is kept when the output's does too;
 // - wave kinds: the period of the waving hand's side-to-side motion (the source's hand that
-//   moves most, the same hand in the output; its position relative
-//   to the chest on its main horizontal axis, the first autocorrelation peak in 0.25-2 s);
-//   kept when the output's is within 15 % of the source's.
+//   moves most, the same hand in the output; its position relative to the chest on its main
+//   horizontal axis, the first autocorrelation peak in 0.25-2 s); kept when the output's is
+//   within 15 % of the source's.
+// Then whether the legs still take the style: the lower body's style distance
+// (style_distance.h on the pelvis and legs; 0 = dataset-2 real walks of the style but the
+// style clip, 1 = ten normal walks) of the gesture takes, their outputs with and without the
+// gesture term, and ten other normal walks stylised the same way. --verbose lists the pairs
+// that lose their gesture.
 //
-//   MOTIONSTYLE_DATA=/work/shared/data build/bench/gesture_quality [--raise respond,call]
-//       [--wave bye,byebye] [--styles elderly_001,active_001] [--parts lower-body,spine-and-head] [--rigid]
+//   MOTIONSTYLE_DATA=/work/shared/data build/bench/gesture_quality [--raise bye,byebye,guide,respond,call]
+//       [--wave bye,byebye] [--styles elderly_001,active_001] [--parts lower-body] [--rigid] [--no-gestures]
+//       [--gesture-near 0.4] [--gesture-far 0.75] [--verbose]
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -27,6 +35,7 @@
 #include "motionstyle/bvh.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
+#include "motionstyle/style_distance.h"
 #include "motionstyle/stylizer.h"
 
 namespace motionstyle {
@@ -45,14 +54,14 @@ T OrDie(absl::StatusOr<T> value, const std::string& what) {
 
 Clip Read(const std::string& path) { return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path); }
 
-// dataset-1 takes of one kind ("bye"), every style, sorted, without take ids that are
-// multiples of 5.
-std::vector<std::string> Takes(const std::string& dir, const std::string& kind) {
+// The takes in `dir` whose names start with `prefix` ("dataset-1_bye_": every style of a
+// kind), sorted, without take ids that are multiples of 5.
+std::vector<std::string> Takes(const std::string& dir, const std::string& prefix) {
   std::vector<std::string> files;
   std::error_code ec;
   for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
     const std::string name = e.path().stem().string();
-    if (name.rfind("dataset-1_" + kind + "_", 0) != 0) continue;
+    if (name.rfind(prefix, 0) != 0) continue;
     if (std::atoi(name.substr(name.rfind('_') + 1).c_str()) % 5 == 0) continue;
     files.push_back(e.path().string());
   }
@@ -122,8 +131,8 @@ std::vector<std::string> List(const std::string& s) { return absl::StrSplit(s, '
 
 int main(int argc, char** argv) {
   using namespace motionstyle;
-  std::string raise = "respond,call", wave = "bye,byebye", styles = "elderly_001,active_001",
-              parts = "lower-body,spine-and-head";
+  std::string raise = "bye,byebye,guide,respond,call", wave = "bye,byebye", styles = "elderly_001,active_001",
+              parts = "lower-body";
   bool rigid = false, no_gestures = false, verbose = false;
   double near = StylizeOptions().gesture_near, far = StylizeOptions().gesture_far;
   for (int i = 1; i < argc; ++i) {
@@ -163,16 +172,18 @@ int main(int argc, char** argv) {
   std::printf("gestures against walking styles (%s)%s; the style on the whole body, and on %s only\n",
               styles.c_str(), rigid ? ", rigid" : "", parts.c_str());
   std::printf("%-10s %-6s %8s %8s %16s %16s\n", "kind", "test", "takes", "gesture", "kept: whole", "kept: parts");
+  std::vector<std::string> gesture_takes;
   for (int is_wave = 0; is_wave < 2; ++is_wave)
     for (const std::string& kind : List(is_wave ? wave : raise)) {
       int takes = 0, gestures = 0, pairs = 0, kept_whole = 0, kept_parts = 0;
-      for (const std::string& path : Takes(d1, kind)) {
+      for (const std::string& path : Takes(d1, "dataset-1_" + kind + "_")) {
         const Clip source = Read(path);
         ++takes;
         int waving = -1;  // the source's waving hand, measured in the outputs too
         const double want = is_wave ? WavePeriod(source, joints, &waving) : HandAboveHead(source, joints);
         if (!(want > 0)) continue;  // no gesture to keep in this take
         ++gestures;
+        if (std::find(gesture_takes.begin(), gesture_takes.end(), path) == gesture_takes.end()) gesture_takes.push_back(path);
         for (const StyleBank& bank : banks) {
           for (int masked = 0; masked < 2; ++masked) {
             const WeightedStyle style(&bank, Curve::Constant(1), masked ? mask : BodyMask());
@@ -191,5 +202,55 @@ int main(int argc, char** argv) {
       std::printf("%-10s %-6s %8d %8d %9d of %3d %9d of %3d\n", kind.c_str(), is_wave ? "wave" : "raise", takes,
                   gestures, kept_whole, pairs, kept_parts, pairs);
     }
+
+  // Do the legs still take the style? The lower body's style distance (style_distance.h on
+  // the legs' joints; 0 = real walks of the style, 1 = normal walks) of the gesture takes'
+  // outputs, with and without the gesture term, beside normal walks stylised the same way.
+  StyleDistanceOptions lower;
+  const BodyMask legs = OrDie(MakeBodyMask(model, "lower-body"), "lower-body");
+  for (int j = 0; j < model.layout.skeleton.num_joints(); ++j)
+    if (legs.at(j) > 0) lower.joints.push_back(j);
+  const std::vector<std::string> normal = Takes(d2, "dataset-2_walk_normal_");
+  if (normal.size() < 20) Die("fewer than 20 normal walks under " + d2);
+  std::vector<Clip> neutral_clips, walks;
+  for (std::size_t i = 0; i < 20; ++i) (i < 10 ? neutral_clips : walks).push_back(Read(normal[i]));
+  std::vector<const Clip*> neutral;
+  for (const Clip& c : neutral_clips) neutral.push_back(&c);
+  std::printf("\nlower-body style distance (0 = real walks of the style, 1 = normal walks; means over the clips "
+              "of at least %d frames)\n%-14s %22s %22s %22s %22s\n", MinimumStyleFrames(model.layout.frame_rate, lower),
+              "style", "gestures, gesture term", "gestures, without it", "the gesture sources", "10 normal walks");
+  for (std::size_t b = 0; b < banks.size(); ++b) {
+    const std::string style_name = bank_names[b].substr(0, bank_names[b].find('_'));
+    std::vector<Clip> real;
+    for (const std::string& path : Takes(d2, "dataset-2_walk_" + style_name + "_"))
+      if (path.find(bank_names[b]) == std::string::npos) real.push_back(Read(path));  // not the style clip
+    std::vector<const Clip*> reference;
+    for (const Clip& c : real) reference.push_back(&c);
+    const StyleReference ref = OrDie(BuildStyleReference(model.layout, reference, neutral, lower), "lower-body reference");
+    auto measure = [&](const Clip& clip) -> std::optional<double> {
+      auto d = StyleFrechetDistance(model.layout, ref, clip);
+      return d.ok() ? NormalisedStyleDistance(ref, *d) : std::nullopt;
+    };
+    auto stylized = [&](const Clip& source, bool keep_gestures) {
+      StylizeOptions o = options;
+      o.keep_gestures = keep_gestures;
+      return OrDie(Stylize(model, source, {WeightedStyle(&banks[b])}, o), "stylize").clip;
+    };
+    double sum[4] = {0, 0, 0, 0};
+    int count[4] = {0, 0, 0, 0};
+    auto add = [&](int column, std::optional<double> d) {
+      if (d) sum[column] += *d, ++count[column];
+    };
+    for (const std::string& path : gesture_takes) {
+      const Clip source = Read(path);
+      add(0, measure(stylized(source, true)));
+      add(1, measure(stylized(source, false)));
+      add(2, measure(source));
+    }
+    for (const Clip& walk : walks) add(3, measure(stylized(walk, true)));
+    std::printf("%-14s", bank_names[b].c_str());
+    for (int c = 0; c < 4; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
+    std::printf("\n");
+  }
   return 0;
 }

@@ -98,7 +98,10 @@ absl::StatusOr<Eigen::MatrixXd> PoseWindowFeatures(const FeatureLayout& layout, 
   const int pelvis = layout.trajectory_joint;
   std::vector<int> joints;
   for (int j : layout.rotating_joints)
-    if (j != pelvis) joints.push_back(j);
+    if (j != pelvis && (options.joints.empty() ||
+                        std::find(options.joints.begin(), options.joints.end(), j) != options.joints.end()))
+      joints.push_back(j);
+  if (joints.empty()) return absl::InvalidArgumentError("options.joints names no rotating joint below the pelvis");
   const int n = clip.num_joints(), frames = clip.num_frames, width = 3 * static_cast<int>(joints.size());
 
   // Root-relative positions in each frame's heading frame, one row per frame.

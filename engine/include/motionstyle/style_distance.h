@@ -46,6 +46,10 @@ struct StyleDistanceOptions {
   // swing weighs about as much in its velocities as in its positions.
   double velocity_seconds = 0.1;
   int components = 12;               // PCA size (fewer when the sets span fewer)
+  // The joints measured (a body part's: the lower body's style apart from the arms'); empty:
+  // every rotating joint below the pelvis. Joints that do not rotate and the pelvis are
+  // left out either way.
+  std::vector<int> joints;
 };
 
 // Frames a clip at `frame_rate` needs to be measured: two windows' length (2 s by default,
@@ -56,8 +60,8 @@ int MinimumStyleFrames(double frame_rate, const StyleDistanceOptions& options = 
 // One row per window of `clip` (on `layout`'s skeleton; any frame rate, windows are measured
 // in seconds), each the concatenation, over the window's samples, of every joint below the
 // trajectory joint's root-relative position and velocity in the heading frame (cm and cm per
-// velocity_seconds for the bundled data): samples_per_window * 6 * (joints below the pelvis)
-// columns. INVALID_ARGUMENT when the skeleton is not the layout's, the clip is shorter than
+// velocity_seconds for the bundled data): samples_per_window * 6 * (joints below the pelvis,
+// or options.joints) columns. INVALID_ARGUMENT when the skeleton is not the layout's, the clip is shorter than
 // MinimumStyleFrames, or the options are not positive.
 absl::StatusOr<Eigen::MatrixXd> PoseWindowFeatures(const FeatureLayout& layout, const Clip& clip,
                                                    const StyleDistanceOptions& options = {});
