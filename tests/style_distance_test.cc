@@ -79,6 +79,31 @@ TEST(PoseWindowFeatures, HasOneWindowPerStepAndTheStatedWidth) {
   EXPECT_TRUE(f.allFinite());
 }
 
+TEST(PoseWindowFeatures, ABodyPartReadsOnlyItsJoints) {
+  const FeatureLayout layout = SyntheticLayout();
+  SyntheticWalk walk;
+  walk.frames = 90;
+  const Clip clip = MakeSyntheticWalk(walk);
+  const Eigen::MatrixXd all = *PoseWindowFeatures(layout, clip);
+  StyleDistanceOptions part;
+  // The first two joints below the pelvis, the pelvis itself (never measured) and a joint
+  // that is not one.
+  std::vector<int> below;
+  for (int j : layout.rotating_joints)
+    if (j != layout.trajectory_joint) below.push_back(j);
+  part.joints = {below[0], below[1], layout.trajectory_joint, 999};
+  const Eigen::MatrixXd two = *PoseWindowFeatures(layout, clip, part);
+  EXPECT_EQ(two.rows(), all.rows());
+  EXPECT_EQ(two.cols(), 6 * 6 * 2);
+  // The same numbers as those joints' columns of the whole body: the first sample's positions.
+  EXPECT_LE((two.block(0, 0, two.rows(), 6) - all.block(0, 0, all.rows(), 6)).cwiseAbs().maxCoeff(), 1e-12);
+  part.joints = {layout.trajectory_joint};
+  const auto none = PoseWindowFeatures(layout, clip, part);
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(none.status().message().find("options.joints"), std::string::npos) << none.status();
+}
+
 TEST(PoseWindowFeatures, IgnoreWhereTheCharacterIsAndWhichWayItFaces) {
   const FeatureLayout layout = SyntheticLayout();
   SyntheticWalk walk;
