@@ -269,9 +269,11 @@ class ViewerInBrowserTest(unittest.TestCase):
         source, style = os.path.join(EXAMPLES, SOURCE), os.path.join(EXAMPLES, STYLE)
         stylized, time_map = os.path.join(cls.out, "stylized.bvh"), os.path.join(cls.out, "time_map.csv")
         run("stylize", "--source", source, "--style", style, "--out", stylized, "--time-map", time_map)
+        layered = os.path.join(cls.out, "legs.bvh")  # the style on the legs only: the page fades the rest
+        run("stylize", "--source", source, "--style", style, "--parts", "lower-body", "--out", layered)
         cls.html = os.path.join(cls.out, "viewer.html")
-        run("render", "--html", cls.html, style, source, stylized, "--labels", "style,source,offline",
-            "--source", "source", "--style", "style", "--time-map", f"offline={time_map}")
+        run("render", "--html", cls.html, style, source, stylized, layered, "--labels", "style,source,offline,legs",
+            "--source", "source", "--style", "style", "--time-map", f"offline={time_map}", "--parts", "legs=lower-body")
         cls.source_seconds = read_time_map(time_map)
         cls.addClassCleanup(shutil.rmtree, cls.profile, ignore_errors=True)
         cls.browser = DevTools(cls.profile, os.path.join(cls.out, "chromium.log"))
@@ -328,10 +330,10 @@ class ViewerInBrowserTest(unittest.TestCase):
             state = self.slide_to(fraction)
             self.assertAlmostEqual(state["masterFrame"] / (total - 1), fraction, delta=0.04,
                                    msg=f"clicking the slider at {fraction:.0%} of its track")
-            readout = self.browser.evaluate("[0, 1, 2].map((i) => Number(document.getElementById('frame-' + i)"
+            readout = self.browser.evaluate("[0, 1, 2, 3].map((i) => Number(document.getElementById('frame-' + i)"
                                             ".dataset.frame))")
             self.assertEqual(readout, state["frames"], "the frames table says other frames than are drawn")
-            style, source, offline = state["frames"]
+            style, source, offline = state["frames"][:3]
             master = state["masterFrame"]  # the clips are all at 30 frames/s: their own frames are the clock's
             self.assertEqual([style, offline], [min(master, self.num_frames[0] - 1), min(master, self.num_frames[2] - 1)])
             # The page rounds halves up, as JavaScript's Math.round does.
@@ -367,7 +369,24 @@ class ViewerInBrowserTest(unittest.TestCase):
         changed, area = differing_pixels(*crops), (x1 - x0) * (y1 - y0)
         self.assertGreater(changed, 0.01 * area, f"only {changed} of {area} pixels differ where the figures are")
 
-    def test_4_no_console_errors_nothing_from_the_network(self):
+    def test_4_body_parts_fade_the_bones_outside_them(self):
+        colours = [self.browser.evaluate(f"window.motionstyleViewer.boneColours({i})") for i in (2, 3)]
+        styles = self.browser.evaluate(
+            "JSON.parse(document.getElementById('viewer-data').textContent).clips.map((c) => c.styles)")
+        self.assertIsNone(styles[2], "a clip without --parts carries no style shares")
+        self.assertEqual(len(styles[3]), len(colours[1]))
+        full = {0xd62728, 0x1f77b4, 0x505050}
+        self.assertTrue(all(c in full for c in colours[0]), "the whole-body output has faded bones")
+        legs = [c for c, w in zip(colours[1], styles[3]) if w == 1]
+        rest = [c for c, w in zip(colours[1], styles[3]) if w == 0]
+        self.assertTrue(legs and rest, f"lower-body should have bones in and out of it: {styles[3]}")
+        self.assertTrue(all(c in full for c in legs), "a leg bone is faded")
+        self.assertEqual(set(rest), {0xd0d0d0}, "a bone outside the parts is not the pale source grey")
+        self.assertIn("legs: ", self.browser.evaluate("document.getElementById('files').textContent"))
+        self.assertIn("(style on lower-body)", self.browser.evaluate("document.getElementById('files').textContent"))
+        self.browser.screenshot(os.path.join(self.out, "viewer_parts.png"))
+
+    def test_5_no_console_errors_nothing_from_the_network(self):
         self.browser.evaluate("1")  # collect what arrived
         self.assertEqual(self.browser.errors(), [], "the page logged errors")
         requests = [e["params"]["request"]["url"] for e in self.browser.events
@@ -406,6 +425,14 @@ class RenderHtmlErrorsTest(unittest.TestCase):
         error = self.render_fails(self.source, self.style, "--source", self.source,
                                   "--time-map", f"{self.style}={self.write_map(frames - 1)}")
         self.assertIn(f"map.csv: expected {frames} rows, one per frame of {self.style}, got {frames - 1}", error)
+
+    def test_parts_must_name_a_clip_and_known_parts(self):
+        error = self.render_fails(self.source, "--parts", "lower-body")
+        self.assertIn("--parts: expected CLIP=PARTS", error)
+        error = self.render_fails(self.source, "--parts", f"{self.source}=legs,torso")
+        self.assertIn("unknown body part 'torso'", error)
+        error = self.render_fails(self.source, "--parts", f"{self.style}=legs")
+        self.assertIn(f"--parts '{self.style}': expected one of the clips drawn", error)
 
     def test_time_map_needs_the_source_among_the_clips(self):
         error = self.render_fails(self.style, "--source", self.source, "--time-map", f"{self.style}={self.write_map(3)}")

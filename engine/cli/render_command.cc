@@ -18,6 +18,7 @@
 #include "absl/strings/strip.h"
 #include "cli_support.h"
 #include "commands.h"
+#include "motionstyle/body_mask.h"
 #include "motionstyle/durable_file.h"
 #include "motionstyle/pose_strip.h"
 #include "motionstyle/retarget.h"
@@ -177,6 +178,7 @@ nlohmann::json QualityReportJson(const std::vector<LoadedClip>& clips, int sourc
 struct HtmlArgs {
   std::string path, source, style, model, title;
   std::vector<std::string> time_maps;  // "CLIP=MAP.csv"
+  std::vector<std::string> parts;      // "CLIP=PARTS"
   std::vector<std::string> style_reference, neutral_reference;  // as evaluate's
   bool no_report = false;
   double contact_threshold = 2;
@@ -189,8 +191,26 @@ void WriteViewerOrExit(const std::vector<LoadedClip>& clips, const HtmlArgs& htm
   ViewerPage page;
   std::vector<std::string> labels, timed;
   for (const LoadedClip& c : clips) {
-    page.clips.push_back({c.label, c.path, c.drawn, c.rig, -1, {}});
+    ViewerClip drawn;
+    drawn.label = c.label;
+    drawn.file = c.path;
+    drawn.clip = c.drawn;
+    drawn.rig = c.rig;
+    page.clips.push_back(std::move(drawn));
     labels.push_back(c.label);
+  }
+  for (const std::string& spec : html.parts) {
+    const std::size_t eq = spec.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == spec.size())
+      Fail("--parts: expected CLIP=PARTS (a clip among the CLIPS, by path or label, and the body parts its style was "
+           "given, e.g. out.bvh=lower-body), got '" + spec + "'");
+    const int i = ClipIndexOrExit(clips, spec.substr(0, eq), "--parts");
+    if (!clips[i].rig) Fail("--parts " + spec + ": " + clips[i].path + " has no humanoid rig to find the parts on");
+    auto mask = MakeBodyMask(clips[i].drawn.skeleton, *clips[i].rig, spec.substr(eq + 1));
+    if (!mask.ok()) Fail("--parts " + spec + ": " + std::string(mask.status().message()));
+    page.clips[i].parts = spec.substr(eq + 1);
+    page.clips[i].style_weight.assign(clips[i].drawn.num_joints(), 1.0f);
+    for (int j = 0; j < clips[i].drawn.num_joints(); ++j) page.clips[i].style_weight[j] = mask->at(j);
   }
   for (const std::string& spec : html.time_maps) {
     const std::size_t eq = spec.find('=');
@@ -244,6 +264,9 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--time-map", args->html.time_maps,
                   "HTML: CLIP=MAP.csv, an output among the CLIPS (path or label) and its time map "
                   "(stylize --time-map): the source shows the frame each output frame came from; repeatable");
+  cmd->add_option("--parts", args->html.parts,
+                  "HTML: CLIP=PARTS, a clip among the CLIPS (path or label) and the body parts its style was given "
+                  "(stylize --parts): the bones outside them are drawn faded; repeatable");
   cmd->add_flag("--no-report", args->html.no_report,
                 "HTML: no quality report (no model needed; for clips that are not humanoids)");
   cmd->add_option("--contact-threshold", args->html.contact_threshold,
@@ -258,7 +281,7 @@ void AddRenderCommand(CLI::App& app) {
   cmd->add_option("--neutral-reference", args->html.neutral_reference,
                   "HTML report: unstylised clips that place 1 on the style distance's scale (default: the --source)")
       ->expected(1, -1);
-  for (const char* name : {"--source", "--style", "--time-map", "--no-report", "--contact-threshold", "--model", "--title",
+  for (const char* name : {"--source", "--style", "--time-map", "--parts", "--no-report", "--contact-threshold", "--model", "--title",
                            "--style-reference", "--neutral-reference"})
     cmd->get_option(name)->needs(html);
   AddRigOptions(cmd, &args->rig);

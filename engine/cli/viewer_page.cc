@@ -63,15 +63,16 @@ nlohmann::json ClipJson(const ViewerClip& viewer_clip) {
   for (int j : drawn)
     if (skeleton.has_end_site[j]) end_site_joints.push_back(j);
   nlohmann::json bones = nlohmann::json::array(), bone_sides = nlohmann::json::array();
+  nlohmann::json bone_styles = viewer_clip.style_weight.empty() ? nlohmann::json() : nlohmann::json::array();
+  auto add_bone = [&](int from, int to, int joint) {
+    bones.push_back({from, to});
+    bone_sides.push_back(std::string(1, sides[joint]));
+    if (!viewer_clip.style_weight.empty()) bone_styles.push_back(std::round(viewer_clip.style_weight[joint] * 100) / 100);
+  };
   for (int j : drawn)
-    if (j != pelvis) {
-      bones.push_back({point_of[j], point_of[skeleton.parents[j]]});
-      bone_sides.push_back(std::string(1, sides[j]));
-    }
-  for (std::size_t e = 0; e < end_site_joints.size(); ++e) {
-    bones.push_back({static_cast<int>(drawn.size() + e), point_of[end_site_joints[e]]});
-    bone_sides.push_back(std::string(1, sides[end_site_joints[e]]));
-  }
+    if (j != pelvis) add_bone(point_of[j], point_of[skeleton.parents[j]], j);
+  for (std::size_t e = 0; e < end_site_joints.size(); ++e)
+    add_bone(static_cast<int>(drawn.size() + e), point_of[end_site_joints[e]], end_site_joints[e]);
 
   const int n = skeleton.num_joints();
   std::vector<Quat> world_rotations(n);
@@ -99,6 +100,8 @@ nlohmann::json ClipJson(const ViewerClip& viewer_clip) {
           {"num_points", drawn.size() + end_site_joints.size()},
           {"bones", bones},
           {"sides", bone_sides},
+          {"styles", bone_styles},
+          {"parts", viewer_clip.parts},
           {"positions", positions},
           {"time_map", time_map}};
 }

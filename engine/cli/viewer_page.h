@@ -25,6 +25,10 @@ struct ViewerClip {
   // empty when the clip has none.
   int time_map_source = -1;
   std::vector<double> source_seconds;
+  // The body parts its style was given (render --parts), and each joint's share of the style
+  // (body_mask.h); empty when none were given. Bones outside the parts are drawn faded.
+  std::string parts;
+  std::vector<float> style_weight;
 };
 
 struct ViewerPage {
@@ -39,7 +43,8 @@ struct ViewerPage {
 // FindTrajectoryJoint) down: one bone from every joint below the pelvis to its parent, and
 // to each End Site; the links above the pelvis carry the root trajectory, not bones. Bones
 // whose joint is a left role of the rig or below one are red, right ones blue, the rest
-// grey (all grey without a rig). The page places each clip in its own lane, turned so that
+// grey (all grey without a rig); with body parts given, a bone fades toward light grey as
+// its joint's share of the style goes to 0 (the source's motion there). The page places each clip in its own lane, turned so that
 // it walks away from its first pelvis position along +Z, standing on its lowest point. A
 // clip with a time map makes its source show, at each of its frames, the source frame
 // nearest the mapped time (the page can switch that off). Page state for tests is

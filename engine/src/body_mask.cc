@@ -83,19 +83,23 @@ std::vector<std::string> BodyPartNames() {
 }
 
 absl::StatusOr<BodyMask> MakeBodyMask(const Model& model, std::string_view spec) {
+  if (spec.empty() || spec == "whole-body") return MakeBodyMask(model.layout.skeleton, Rig(), spec);
+  auto rig = ModelRig(model);
+  if (!rig.ok()) return rig.status();
+  return MakeBodyMask(model.layout.skeleton, *rig, spec);
+}
+
+absl::StatusOr<BodyMask> MakeBodyMask(const Skeleton& skeleton, const Rig& rig, std::string_view spec) {
   BodyMask mask;
   mask.spec = std::string(spec);
   if (spec.empty() || spec == "whole-body") return mask;
-  const Skeleton& skeleton = model.layout.skeleton;
   const int J = skeleton.num_joints();
-  auto rig = ModelRig(model);
-  if (!rig.ok()) return rig.status();
   // Each joint's role: its own, else its nearest ancestor's (the root's: the pelvis).
   std::vector<int> role(J, static_cast<int>(R::kPelvis));
   for (int j = 0; j < J; ++j) {
     if (skeleton.parents[j] >= 0) role[j] = role[skeleton.parents[j]];
     for (int r = 0; r < kNumRoles; ++r)
-      if (rig->joints[r] == j) role[j] = r;
+      if (rig.joints[r] == j) role[j] = r;
   }
   std::vector<bool> in(J, false);
   for (absl::string_view piece : absl::StrSplit(absl::string_view(spec.data(), spec.size()), ',', absl::SkipWhitespace())) {

@@ -18,6 +18,7 @@
 
 #include "absl/status/statusor.h"
 #include "motionstyle/model.h"
+#include "motionstyle/rig.h"
 
 namespace motionstyle {
 
@@ -40,5 +41,9 @@ std::vector<std::string> BodyPartNames();
 // listing the parts ("unknown body part 'torso': expected whole-body, lower-body, ... or a
 // joint of the model's skeleton").
 absl::StatusOr<BodyMask> MakeBodyMask(const Model& model, std::string_view spec);
+
+// The same on any skeleton with its humanoid roles (a user's rig: what the viewer shows),
+// joint names being that skeleton's.
+absl::StatusOr<BodyMask> MakeBodyMask(const Skeleton& skeleton, const Rig& rig, std::string_view spec);
 
 }  // namespace motionstyle
