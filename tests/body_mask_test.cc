@@ -228,3 +228,33 @@ TEST_F(MaskedStylize, AnEndlessMaskedStreamKeepsItsMemoryBounded) {
 
 }  // namespace
 }  // namespace motionstyle
+
+namespace motionstyle {
+namespace {
+
+// Parts mean the same on another tool's rig (what render --parts draws): on every humanoid of
+// the shared rigs folder, lower-body takes the thighs and not the hands, arms the reverse.
+TEST(BodyMask, PartsFollowTheRolesOfAnyRig) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  int rigs = 0;
+  for (const std::string& path : testing::RigBvhFiles()) {
+    const Clip clip = testing::ReadTestClip(path);
+    auto rig = FindRig(clip);
+    if (!rig.ok() || rig->joint(Role::kLeftHand) < 0) continue;  // no humanoid, or no hands to read
+    ++rigs;
+    const BodyMask lower = *MakeBodyMask(clip.skeleton, *rig, "lower-body");
+    const BodyMask arms = *MakeBodyMask(clip.skeleton, *rig, "arms");
+    for (Role r : {Role::kLeftThigh, Role::kRightShin}) {
+      EXPECT_EQ(lower.at(rig->joint(r)), 1.0f) << path;
+      EXPECT_EQ(arms.at(rig->joint(r)), 0.0f) << path;
+    }
+    for (Role r : {Role::kLeftHand, Role::kRightForearm}) {
+      EXPECT_EQ(lower.at(rig->joint(r)), 0.0f) << path;
+      EXPECT_EQ(arms.at(rig->joint(r)), 1.0f) << path;
+    }
+  }
+  EXPECT_GE(rigs, 5);
+}
+
+}  // namespace
+}  // namespace motionstyle
