@@ -42,6 +42,7 @@ constexpr int kMirrorBlock = 32;
 constexpr int kMirrorStride = 4;
 constexpr long kSymmetricDelay = 64;
 constexpr double kSymmetricPriorFrames = 30;
+constexpr double kStatisticsRefresh = 0.05;
 // The gesture term holds an arm's weight this many frames after its hand came back near the
 // style's hands.
 constexpr long kGestureHold = 15;
@@ -422,10 +423,15 @@ void EncodeMirrorMeans(State& s) {
   }
 }
 
-// Whitening statistics: the prior counted as prior_frames frames, plus every frame so far.
+// Whitening statistics: the prior counted as prior_frames frames, plus every frame so far,
+// decomposed again once the frames since the last decomposition are kStatisticsRefresh of
+// the total weight (every patch early on; every few seconds an hour into a stream, when a
+// patch's frames no longer move the estimate).
 const LatentStatistics& CurrentStatistics(State& s) {
   if (s.known) return s.known->whitening;
-  if (s.statistics_at == s.counted) return s.statistics;
+  if (s.statistics_at >= 0 &&
+      s.counted - s.statistics_at < kStatisticsRefresh * (s.options.prior_frames + static_cast<double>(s.statistics_at)))
+    return s.statistics;
   const double n0 = s.options.prior_frames, n = static_cast<double>(s.counted);
   const Eigen::RowVectorXd mean = (n0 * s.prior_mean + s.sum) / (n0 + n);
   const Eigen::MatrixXd second = (n0 * s.prior_second + s.sum_outer) / (n0 + n);
