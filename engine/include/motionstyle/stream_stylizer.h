@@ -9,7 +9,8 @@
 //   not have yet. A stream starts from a prior (the statistics of a clip the caller registered
 //   beforehand, else of a neutral walk, else the first style's) and moves to its own running
 //   estimate: mean and covariance are the prior counted as `prior_frames` frames plus every
-//   frame seen so far, re-decomposed once per patch. Given the source's statistics in advance
+//   frame seen so far, decomposed again once the frames since are 5 % of that weight (every
+//   patch at first, rarely in a long stream). Given the source's statistics in advance
 //   (`known_source`) a stream gives the offline result to float precision, for any message
 //   size (tests/stream_stylizer_test.cc).
 // - Elastic timing changes the output's duration; in an endless stream that drift would grow
