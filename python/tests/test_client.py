@@ -122,6 +122,16 @@ class ServerTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             self.client.stylize_file(SOURCE, STYLE, out, parts=["legs", "arms"])
 
+    def test_a_wave_keeps_its_timing_unless_told_not_to(self):
+        wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
+        frames = len(read_bvh(wave).frames)
+        kept = self.client.stylize_file(wave, STYLE, os.path.join(self.out_dir.name, "kept.bvh"))
+        lost = self.client.stylize_file(wave, STYLE, os.path.join(self.out_dir.name, "lost.bvh"), keep_gestures=False)
+        # While the hand waves the output keeps the input's timing (and its arm); without the
+        # gesture term the walking style's steps stretch it.
+        self.assertEqual(len(kept.frames), frames)
+        self.assertNotEqual(len(lost.frames), frames)
+
     def test_errors_carry_the_servers_code_and_message(self):
         with self.assertRaises(grpc.RpcError) as caught:
             self.client.register_style("HIERARCHY\nROOT a\n{\n OFFSET 0 0 0\n}\nMOTION\nFrames: 1\nFrame Time: 0\n")
