@@ -1240,17 +1240,29 @@ TEST(ServerRealDataTest, StreamedIsCloseToOfflineOnRealWalks) {
 
 // A stream's feet are cleaned by default, as offline, and left alone when the config says
 // so (an engine with its own foot IK), with the clean-up's share of the lookahead saved.
+// `source` streamed in 8-frame messages through a fresh server against `style_clip`, with the
+// default config and with `change` made to it.
+std::pair<StreamResult, StreamResult> StreamedWithAndWithout(const Clip& source, const Clip& style_clip,
+                                                             void (*change)(v1::StylizeConfig&)) {
+  auto server = TestServer::Start();  // fails the test when it cannot start
+  if (!server) {
+    StreamResult none;
+    none.status = grpc::Status(grpc::StatusCode::UNAVAILABLE, "the test server did not start");
+    return {none, none};
+  }
+  auto stub = server->Stub();
+  v1::StylizeConfig config = ConfigFor(MustRegister(*stub, style_clip)), changed = config;
+  change(changed);
+  return {RunStream(*stub, config, source, 8), RunStream(*stub, changed, source, 8)};
+}
+
 TEST(ServerRealDataTest, FeetAreCleanedUnlessTheConfigSaysNot) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const std::string dir = testing::DataDir() + "/bandai/dataset-2/";
   const Clip source = OnDefaultLayout(testing::ReadTestClip(dir + "dataset-2_walk_normal_001.bvh"));
   const Clip style_clip = OnDefaultLayout(testing::ReadTestClip(dir + "dataset-2_walk_active_001.bvh"));
-  auto server = TestServer::Start();
-  ASSERT_NE(server, nullptr);
-  auto stub = server->Stub();
-  v1::StylizeConfig config = ConfigFor(MustRegister(*stub, style_clip)), raw_config = config;
-  raw_config.set_no_foot_cleanup(true);
-  const StreamResult cleaned = RunStream(*stub, config, source, 8), raw = RunStream(*stub, raw_config, source, 8);
+  const auto [cleaned, raw] =
+      StreamedWithAndWithout(source, style_clip, [](v1::StylizeConfig& c) { c.set_no_foot_cleanup(true); });
   ASSERT_TRUE(cleaned.status.ok() && raw.status.ok()) << cleaned.status.error_message() << raw.status.error_message();
   StreamOptions no_feet;
   no_feet.clean_up_feet = false;
@@ -1270,12 +1282,8 @@ TEST(ServerRealDataTest, FeetAreCleanedUnlessTheConfigSaysNot) {
 TEST(ServerGestureTest, AWaveKeepsItsRaisedArmUnlessTheConfigSaysNot) {
   const Clip source = OnDefaultLayout(testing::ExampleClip("dataset-1_bye_active_001.bvh"));
   const Clip style_clip = OnDefaultLayout(testing::ExampleClip("dataset-2_walk_active_001.bvh"));
-  auto server = TestServer::Start();
-  ASSERT_NE(server, nullptr);
-  auto stub = server->Stub();
-  v1::StylizeConfig config = ConfigFor(MustRegister(*stub, style_clip)), off_config = config;
-  off_config.set_no_gesture_keeping(true);
-  const StreamResult kept = RunStream(*stub, config, source, 8), lost = RunStream(*stub, off_config, source, 8);
+  const auto [kept, lost] =
+      StreamedWithAndWithout(source, style_clip, [](v1::StylizeConfig& c) { c.set_no_gesture_keeping(true); });
   ASSERT_TRUE(kept.status.ok() && lost.status.ok()) << kept.status.error_message() << lost.status.error_message();
   const ArmChains arms = *FindArmChains(TheModel());
   // How far the output's waving hand (the input's higher one) is from the input's at the input
