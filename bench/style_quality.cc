@@ -175,6 +175,7 @@ int main(int argc, char** argv) {
     else if (flag == "--gestures") gestures.keep_gestures = std::atoi(value) != 0;
     else if (flag == "--gesture-near") gestures.gesture_near = std::atof(value);
     else if (flag == "--gesture-far") gestures.gesture_far = std::atof(value);
+    else if (flag == "--turn-window") gestures.turn_content_window_seconds = std::atof(value);
     else Die("unknown flag " + flag);
   }
   omp_set_num_threads(1);
@@ -270,6 +271,7 @@ int main(int argc, char** argv) {
       o.keep_gestures = gestures.keep_gestures;
       o.gesture_near = gestures.gesture_near;
       o.gesture_far = gestures.gesture_far;
+      o.turn_content_window_seconds = gestures.turn_content_window_seconds;
       configure(o, source_bank);
       return StreamThrough(model, style, o, source);
     };
@@ -288,6 +290,7 @@ int main(int argc, char** argv) {
     o.keep_gestures = gestures.keep_gestures;
     o.gesture_near = gestures.gesture_near;
     o.gesture_far = gestures.gesture_far;
+    o.turn_content_window_seconds = gestures.turn_content_window_seconds;
     return OrDie(Stylize(model, source, {{&style, Curve::Constant(1)}}, o), "stylize").clip;
   });
   add("stream, default (the server's default config)", stream([](StreamOptions&, const StyleBank*) {}));

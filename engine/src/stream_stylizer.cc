@@ -43,6 +43,10 @@ constexpr int kMirrorStride = 4;
 constexpr long kSymmetricDelay = 64;
 constexpr double kSymmetricPriorFrames = 30;
 constexpr double kStatisticsRefresh = 0.05;
+// The content window follows a turn (ConverterOptions::turn_content_window_seconds): the
+// heading read over half a second, rates in rad/s.
+constexpr double kTurnReachSeconds = 0.5;
+constexpr double kTurnRateFrom = 0.2, kTurnRateFull = 0.5;
 // The gesture term holds an arm's weight this many frames after its hand came back near the
 // style's hands.
 constexpr long kGestureHold = 15;
@@ -174,7 +178,7 @@ struct StreamStylizer::State {
   std::shared_ptr<const WindowKernels> kernels;
   Mirror mirror;
   int encoder_reach = 7, decoder_reach = 7, smoothing_reach = 3;
-  int content_window = 30;
+  int content_window = 30, turn_content_window = 30, turn_reach = 15;
   double max_warp_frames = 60;
   double fps = 30;
 
@@ -650,19 +654,34 @@ double ValueAt(const Window<double>& w, double at) {
   return i + 1 < w.end() ? Lerp(w[i], w[i + 1], a) : w[i];
 }
 
+// The content window at source frame f (frames): content_window, shortened toward
+// turn_content_window as the root turns faster, its heading read over kTurnReachSeconds either
+// side (a whole clip) or twice that back (a stream).
+long ContentWindowAt(const State& s, long f) {
+  if (s.turn_content_window == s.content_window) return s.content_window;
+  const long reach = s.turn_reach;
+  const long a = std::max(s.heading.begin(), s.options.whole_clip ? f - reach : f - 2 * reach);
+  const long b = std::min(s.heading.end() - 1, s.options.whole_clip ? f + reach : f);
+  if (b <= a) return s.content_window;
+  const double rate = std::abs(s.heading[b] - s.heading[a]) * s.fps / static_cast<double>(b - a);
+  const double x = std::clamp((rate - kTurnRateFrom) / (kTurnRateFull - kTurnRateFrom), 0.0, 1.0);
+  return std::lround(s.content_window + x * (s.turn_content_window - s.content_window));
+}
+
 // The source's slow latent component at source frame f: trailing average minus the
 // symmetric (source and mirror) mean.
 Eigen::RowVectorXf SlowComponent(const State& s, long f) {
+  const long w = ContentWindowAt(s, f);
   if (s.options.whole_clip) {
     // Centred, as every frame is there: rows [a, b) around f, shorter at the clip's ends.
-    const long a = std::max(0L, f - s.content_window / 2);
-    const long b = std::min(s.latent.end(), f - s.content_window / 2 + s.content_window);
+    const long a = std::max(0L, f - w / 2);
+    const long b = std::min(s.latent.end(), f - w / 2 + w);
     Eigen::RowVectorXf sum = s.latent_trailing_sum[b - 1];
     if (a > 0) sum -= s.latent_trailing_sum[a - 1];
     return sum / static_cast<float>(b - a) - s.known->symmetric_mean;
   }
   const long last = std::min(f, s.latent_trailing_sum.end() - 1);
-  const long first = std::max(s.latent_trailing_sum.begin(), last - s.content_window);
+  const long first = std::max(s.latent_trailing_sum.begin(), last - w);
   Eigen::RowVectorXf average = (s.latent_trailing_sum[last] - s.latent_trailing_sum[first]) /
                                static_cast<float>(std::max(1L, last - first));
   if (last == first) average = s.latent[last];
@@ -1146,6 +1165,8 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->decoder_reach = s->encoder_reach;
   s->smoothing_reach = SmoothingReach(options);
   s->content_window = FramesIn(options.content_window_seconds, s->fps);
+  s->turn_content_window = std::min(s->content_window, FramesIn(options.turn_content_window_seconds, s->fps));
+  s->turn_reach = FramesIn(kTurnReachSeconds, s->fps);
   s->max_warp_frames = options.whole_clip ? INFINITY : options.max_warp_seconds * s->fps;
   if (options.known_source) s->known = *options.known_source;
   const int latent = model.weights.w2.rows();

@@ -21,6 +21,8 @@ absl::Status CheckStylizeRequest(const Model& model, const std::vector<WeightedS
   if (!(options.tempo_weight >= 0)) return invalid("tempo weight must be >= 0, got ", options.tempo_weight);
   if (options.keep_content && !(options.content_window_seconds > 0))
     return invalid("content window must be positive, got ", options.content_window_seconds, " s");
+  if (options.keep_content && !(options.turn_content_window_seconds > 0))
+    return invalid("turn content window must be positive, got ", options.turn_content_window_seconds, " s");
   if (options.keep_gestures && !(options.gesture_near >= 0 && options.gesture_far > options.gesture_near))
     return invalid("gesture distances must be 0 <= near < far arm lengths, got near ", options.gesture_near, ", far ",
                    options.gesture_far);

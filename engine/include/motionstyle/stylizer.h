@@ -61,6 +61,11 @@ struct ConverterOptions {
   // while the style's own symmetric posture is kept.
   bool keep_content = true;
   double content_window_seconds = 1.0;
+  // While the root turns (its heading changing by 0.2 rad/s and more over half a second
+  // either side; a stream reads the last second), the window shortens toward this, fully at
+  // 0.5 rad/s: a turn is slow content a straight style clip does not have, and the shorter
+  // average follows it closer. Straight walking keeps content_window_seconds.
+  double turn_content_window_seconds = 0.6;
   // Gestures the style clip has nothing like (arm_reach.h): where a hand of the source is
   // farther than `gesture_near` arm lengths from every hand of the style clip (and its
   // mirror), that arm moves toward the source's own rotations, fully beyond `gesture_far`, by
