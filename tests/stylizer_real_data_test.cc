@@ -140,7 +140,7 @@ TEST(StylizerRealData, TurnsSurviveAStraightStyle) {
   std::printf("  style distance output/source (latent mean + covariance root): with %.2f, without %.2f\n",
               style_gain_with / sources, style_gain_without / sources);
   ASSERT_GE(sources, 40);
-  EXPECT_GE(kept_with, 0.9 * sources);
+  EXPECT_GE(kept_with, 0.95 * sources);  // issue 10's offline bar (the content window follows the turn)
   EXPECT_LT(style_gain_with / sources, 0.8);
 }
 
