@@ -35,6 +35,7 @@
 #include "motionstyle/bvh.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
+#include "motionstyle/metrics.h"
 #include "motionstyle/style_distance.h"
 #include "motionstyle/stylizer.h"
 
@@ -236,21 +237,25 @@ int main(int argc, char** argv) {
       o.keep_gestures = keep_gestures;
       return OrDie(Stylize(model, source, {WeightedStyle(&banks[b])}, o), "stylize").clip;
     };
-    double sum[4] = {0, 0, 0, 0};
+    double sum[4] = {0, 0, 0, 0}, skating[3] = {0, 0, 0};
     int count[4] = {0, 0, 0, 0};
     auto add = [&](int column, std::optional<double> d) {
       if (d) sum[column] += *d, ++count[column];
     };
     for (const std::string& path : gesture_takes) {
-      const Clip source = Read(path);
-      add(0, measure(stylized(source, true)));
-      add(1, measure(stylized(source, false)));
+      const Clip source = Read(path), with = stylized(source, true), without = stylized(source, false);
+      add(0, measure(with));
+      add(1, measure(without));
       add(2, measure(source));
+      skating[0] += FootSkating(model.layout, with) / gesture_takes.size();
+      skating[1] += FootSkating(model.layout, without) / gesture_takes.size();
+      skating[2] += FootSkating(model.layout, source) / gesture_takes.size();
     }
     for (const Clip& walk : walks) add(3, measure(stylized(walk, true)));
     std::printf("%-14s", bank_names[b].c_str());
     for (int c = 0; c < 4; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
-    std::printf("\n");
+    std::printf("\n%-14s %22.1f %22.1f %22.1f   foot skating, cm/s (every gesture take)\n", "", skating[0], skating[1],
+                skating[2]);
   }
   return 0;
 }

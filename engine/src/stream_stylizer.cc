@@ -244,9 +244,10 @@ struct StreamStylizer::State {
   // outside every mask at each output frame's source time.
   Window<Eigen::RowVectorXf> source_hidden, source_decoded;
   // Per output frame: source frame, root height, the styles' strength on the gait (the
-  // strength, times the legs' share with masks: the foot clean-up's and stride's weight),
-  // the styles' speed over ground.
-  Window<double> mixed_source, mixed_height, mixed_strength, mixed_speed;
+  // strength, times the legs' share with masks, less a gesture's hold: the stride's weight),
+  // on the legs (the same but for the gesture: the foot clean-up's weight), the styles'
+  // speed over ground.
+  Window<double> mixed_source, mixed_height, mixed_strength, mixed_legs, mixed_speed;
   // With masks, per decoded row: the strength times each channel's share of style (the
   // smoothing's weight, so joints outside every mask stay the source's reconstruction).
   Window<Eigen::RowVectorXf> decoded_share;
@@ -755,10 +756,11 @@ std::array<float, 2> GestureAt(const State& s, double f) {
 // The styles' hold on the gait (timing, root height and stride) at `seconds`: `weights`, the
 // blend weights times each style's share of the legs, normalised, and `share`, the largest
 // share of the legs among the styles with a weight (1 without masks; 0: the source's gait),
-// less the gesture the arms make (a gesture keeps the source's timing).
+// less the gesture the arms make (a gesture keeps the source's timing); `legs`, that share
+// before the gesture (the legs still take the style: the foot clean-up's weight).
 struct Gait {
   std::vector<double> weights;
-  double share = 0;
+  double share = 0, legs = 0;
 };
 Gait GaitAt(const State& s, double seconds) {
   Gait g;
@@ -772,6 +774,7 @@ Gait GaitAt(const State& s, double seconds) {
   if (!(total > 1e-9)) return {};
   for (double& v : g.weights) v /= total;
   const std::array<float, 2> gesture = GestureAt(s, seconds * s.fps);
+  g.legs = g.share;
   g.share *= 1 - std::max(gesture[0], gesture[1]);
   return g;
 }
@@ -832,6 +835,7 @@ void Mix(State& s) {
     s.mixed_height.push_back((1 - e) * ValueAt(s.height, source) + e * h);
     s.mixed_source.push_back(source);
     s.mixed_strength.push_back(e);
+    s.mixed_legs.push_back(a * gait.legs);
     s.mixed_speed.push_back(v);
     ++s.mixed_end;
   }
@@ -939,7 +943,8 @@ void KeepGestures(const State& s, long t, Eigen::RowVectorXf* pose) {
   for (int a = 0; a < 2; ++a) {
     const ArmChains::Arm& arm = s.arms->arms[a];
     const int upper = arm.rotating[arm.upper];
-    const float share = s.masked ? s.decoded_share[t][3 * upper] : static_cast<float>(s.strength.At(source / s.fps));
+    const float share = s.masked && upper >= 0 ? s.decoded_share[t][3 * upper]
+                                               : static_cast<float>(s.strength.At(source / s.fps));
     if (g[a] * share > 0) MoveArmToward(*s.layout, *s.arms, a, g[a] * share, own, pose);
   }
 }
@@ -977,7 +982,7 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
     const double root_frame = s.options.root == RootMode::kStyleStride ? StrideFrame(s, t) : source;
     StreamFrame frame;
     frame.source_time = source / s.fps;
-    frame.strength = s.mixed_strength[t];
+    frame.strength = s.mixed_legs[t];
     frame.rotations.assign(J, Quat::Identity());
     frame.translations = layout.skeleton.offsets;
     const double heading = ValueAt(s.heading, root_frame);
@@ -996,7 +1001,7 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
       continue;
     }
     s.held_source_time.push_back(frame.source_time);
-    s.feet->Push({std::move(frame.rotations), std::move(frame.translations)}, s.mixed_strength[t], &s.cleaned);
+    s.feet->Push({std::move(frame.rotations), std::move(frame.translations)}, s.mixed_legs[t], &s.cleaned);
   }
   if (!s.feet) return;
   if (s.finished) s.feet->Finish(&s.cleaned);
@@ -1056,6 +1061,7 @@ void Trim(State& s) {
   s.mixed_source.DropBefore(keep_output);
   s.mixed_height.DropBefore(keep_output);
   s.mixed_strength.DropBefore(keep_output);
+  s.mixed_legs.DropBefore(keep_output);
   s.mixed_speed.DropBefore(keep_output);
   s.decoded.DropBefore(keep_output);
   s.decoded_share.DropBefore(keep_output);
@@ -1355,7 +1361,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();
   for (const State::Layer& layer : s.layers)
     bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
-  bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 3) * sizeof(double);
+  bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 5) * sizeof(double);
   bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
