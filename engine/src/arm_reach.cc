@@ -7,6 +7,14 @@
 #include "motionstyle/rotation.h"
 
 namespace motionstyle {
+namespace {
+
+// The local rotation of rotating row r of a pose row (exp-maps from the layout's reference).
+Quat RotationOf(const FeatureLayout& layout, const Eigen::Ref<const Eigen::RowVectorXf>& pose, int r) {
+  return layout.reference[r] * QuatFromExpMap(pose.segment<3>(3 * r).transpose().cast<double>());
+}
+
+}  // namespace
 
 absl::StatusOr<ArmChains> FindArmChains(const Model& model) {
   auto rig = ModelRig(model);
@@ -43,7 +51,7 @@ absl::StatusOr<ArmChains> FindArmChains(const Model& model) {
 }
 
 ArmReachRow ArmReach(const FeatureLayout& layout, const ArmChains& chains,
-                                                 const Eigen::Ref<const Eigen::RowVectorXf>& pose) {
+                     const Eigen::Ref<const Eigen::RowVectorXf>& pose) {
   ArmReachRow out;
   for (int a = 0; a < 2; ++a) {
     const ArmChains::Arm& arm = chains.arms[a];
@@ -54,27 +62,18 @@ ArmReachRow ArmReach(const FeatureLayout& layout, const ArmChains& chains,
       position += rotation * layout.skeleton.offsets[arm.joints[i]];
       if (static_cast<int>(i) == arm.upper) shoulder = position;
       const int r = arm.rotating[i];
-      if (r >= 0) rotation = rotation * layout.reference[r] * QuatFromExpMap(pose.segment<3>(3 * r).transpose().cast<double>());
+      if (r >= 0) rotation = rotation * RotationOf(layout, pose, r);
     }
     out.segment<3>(3 * a) = (arm.frame * (position - shoulder) / arm.length).cast<float>().transpose();
   }
   return out;
 }
 
-ArmReachRows ArmReachOf(
-    const FeatureLayout& layout, const ArmChains& chains, const RowMatrixXf& poses) {
+ArmReachRows ArmReachOf(const FeatureLayout& layout, const ArmChains& chains, const RowMatrixXf& poses) {
   ArmReachRows out(poses.rows(), kArmReachValues);
   for (Eigen::Index f = 0; f < poses.rows(); ++f) out.row(f) = ArmReach(layout, chains, poses.row(f));
   return out;
 }
-
-namespace {
-
-Quat RotationOf(const FeatureLayout& layout, const Eigen::RowVectorXf& pose, int r) {
-  return layout.reference[r] * QuatFromExpMap(pose.segment<3>(3 * r).transpose().cast<double>());
-}
-
-}  // namespace
 
 void MoveArmToward(const FeatureLayout& layout, const ArmChains& chains, int arm, float weight,
                    const Eigen::RowVectorXf& own, Eigen::RowVectorXf* pose) {
@@ -99,8 +98,7 @@ void MoveArmToward(const FeatureLayout& layout, const ArmChains& chains, int arm
   }
 }
 
-float GestureWeight(const ArmReachRows& style,
-                    const ArmReachRow& reach, int arm, double near, double far) {
+float GestureWeight(const ArmReachRows& style, const ArmReachRow& reach, int arm, double near, double far) {
   if (style.rows() == 0) return 0;
   const int c = 3 * arm;
   const float nearest = ((style.col(c).array() - reach[c]).square() + (style.col(c + 1).array() - reach[c + 1]).square() +

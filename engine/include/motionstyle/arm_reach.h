@@ -49,17 +49,15 @@ absl::StatusOr<ArmChains> FindArmChains(const Model& model);
 // The hands of one pose row (Features::pose: exp-maps from the layout's reference, not
 // normalised).
 ArmReachRow ArmReach(const FeatureLayout& layout, const ArmChains& chains,
-                                                 const Eigen::Ref<const Eigen::RowVectorXf>& pose);
+                     const Eigen::Ref<const Eigen::RowVectorXf>& pose);
 
 // Every row of a pose matrix (frames x pose_dim) -> frames x kArmReachValues.
-ArmReachRows ArmReachOf(
-    const FeatureLayout& layout, const ArmChains& chains, const RowMatrixXf& poses);
+ArmReachRows ArmReachOf(const FeatureLayout& layout, const ArmChains& chains, const RowMatrixXf& poses);
 
 // How much of a gesture arm `arm` (0 left, 1 right) of `reach` is against the style's hands
 // `style` (frames x kArmReachValues): 0 when some style frame's hand is within `near` arm
 // lengths of it, 1 beyond `far`, a smoothstep between.
-float GestureWeight(const ArmReachRows& style,
-                    const ArmReachRow& reach, int arm, double near, double far);
+float GestureWeight(const ArmReachRows& style, const ArmReachRow& reach, int arm, double near, double far);
 
 // Moves arm `arm` of pose row `pose` toward `own`'s by `weight` in [0, 1] (both pose rows as
 // ArmReach reads them): the arm's joints below its top take `own`'s rotations, and its top
