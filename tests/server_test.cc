@@ -34,6 +34,7 @@
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
+#include "motionstyle/tensor_file.h"
 #include "server_fixture.h"
 #include "server_process.h"
 #include "style_store.h"
@@ -852,6 +853,39 @@ TEST(ServerStoreTest, ARestartKeepsTheStyles) {
   EXPECT_EQ(info.frames(), 90);
   const StreamResult result = RunStream(*stub, ConfigFor(id), SwingClip(TheModel(), 60, 1.6, 0.3), 10);
   EXPECT_TRUE(result.status.ok()) << result.status.error_message();
+}
+
+// A style stored by an earlier version, without the hands the gesture term reads, is still
+// served, and registering its clip again stores it with them.
+TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHands) {
+  TempDir dir("old-bank");
+  server::ServerConfig config;
+  config.store_directory = dir.path();
+  const Clip clip = SwingClip(TheModel(), 90, 2.4, 0.6);
+  std::string id;
+  {
+    auto first = TestServer::Start(config);
+    ASSERT_NE(first, nullptr);
+    id = MustRegister(*first->Stub(), clip, "old");
+  }
+  std::string path;
+  for (const auto& entry : std::filesystem::directory_iterator(dir.path()))
+    if (entry.path().filename().string().rfind(id, 0) == 0) path = entry.path().string();
+  ASSERT_FALSE(path.empty()) << "no file of " << id << " in " << dir.path();
+  auto file = ReadTensorFile(path);
+  ASSERT_TRUE(file.ok()) << file.status();
+  ASSERT_EQ(file->tensors.erase("arm_reach"), 1u);  // as written before the gesture term
+  ASSERT_TRUE(WriteTensorFile(*file, path).ok());
+  {
+    auto second = TestServer::Start(config);
+    ASSERT_NE(second, nullptr);
+    auto stub = second->Stub();
+    EXPECT_TRUE(RunStream(*stub, ConfigFor(id), SwingClip(TheModel(), 60, 1.6, 0.3), 10).status.ok());
+    EXPECT_EQ(MustRegister(*stub, clip, "old"), id);
+  }
+  auto again = ReadTensorFile(path);
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_EQ(again->tensors.count("arm_reach"), 1u);
 }
 
 // A process killed (SIGKILL) while it writes styles leaves a store that opens: every style it
