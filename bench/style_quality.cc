@@ -12,7 +12,7 @@
 //
 //   MOTIONSTYLE_DATA=/work/shared/data build/bench/style_quality [--sources 10] [--styles-per 2] [--held-out 3]
 //       [--components 12] [--window 1] [--foot-strength 0.7] [--foot-threshold 2] [--foot-smoothing 0]
-//       [--foot-lookahead 6] [--gestures 1] [--gesture-near 0.4] [--gesture-far 0.75]
+//       [--foot-lookahead 6] [--gestures 1] [--gesture-near 0.4] [--gesture-far 0.75] [--turn-window 0.6]
 //
 // Data: dataset-2 straight walks. Per style (active, elderly, exhausted, feminine, masculine,
 // youthful): the first `--styles-per` takes are style clips, the last `--held-out` are never
@@ -159,7 +159,7 @@ int main(int argc, char** argv) {
   StyleDistanceOptions options;
   FootCleanupOptions feet;  // both paths'
   int foot_lookahead = StreamOptions().foot_lookahead_frames;
-  ConverterOptions gestures;  // both paths' keep_gestures, gesture_near, gesture_far
+  ConverterOptions converter;  // both paths' gesture and turn-window options
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i];
     const char* value = argv[i + 1];
@@ -172,10 +172,10 @@ int main(int argc, char** argv) {
     else if (flag == "--foot-threshold") feet.contact_threshold = std::atof(value);
     else if (flag == "--foot-smoothing") feet.smoothing_frames = std::atof(value);
     else if (flag == "--foot-lookahead") foot_lookahead = std::atoi(value);
-    else if (flag == "--gestures") gestures.keep_gestures = std::atoi(value) != 0;
-    else if (flag == "--gesture-near") gestures.gesture_near = std::atof(value);
-    else if (flag == "--gesture-far") gestures.gesture_far = std::atof(value);
-    else if (flag == "--turn-window") gestures.turn_content_window_seconds = std::atof(value);
+    else if (flag == "--gestures") converter.keep_gestures = std::atoi(value) != 0;
+    else if (flag == "--gesture-near") converter.gesture_near = std::atof(value);
+    else if (flag == "--gesture-far") converter.gesture_far = std::atof(value);
+    else if (flag == "--turn-window") converter.turn_content_window_seconds = std::atof(value);
     else Die("unknown flag " + flag);
   }
   omp_set_num_threads(1);
@@ -268,10 +268,10 @@ int main(int argc, char** argv) {
       o.neutral_prior = &neutral_walk;  // the server's default
       o.feet = feet;
       o.foot_lookahead_frames = foot_lookahead;
-      o.keep_gestures = gestures.keep_gestures;
-      o.gesture_near = gestures.gesture_near;
-      o.gesture_far = gestures.gesture_far;
-      o.turn_content_window_seconds = gestures.turn_content_window_seconds;
+      o.keep_gestures = converter.keep_gestures;
+      o.gesture_near = converter.gesture_near;
+      o.gesture_far = converter.gesture_far;
+      o.turn_content_window_seconds = converter.turn_content_window_seconds;
       configure(o, source_bank);
       return StreamThrough(model, style, o, source);
     };
@@ -287,10 +287,10 @@ int main(int argc, char** argv) {
   add("offline Stylize (motionstyle stylize)", [&](const StyleBank& style, const Clip& source, const StyleBank*) {
     StylizeOptions o;
     o.feet = feet;
-    o.keep_gestures = gestures.keep_gestures;
-    o.gesture_near = gestures.gesture_near;
-    o.gesture_far = gestures.gesture_far;
-    o.turn_content_window_seconds = gestures.turn_content_window_seconds;
+    o.keep_gestures = converter.keep_gestures;
+    o.gesture_near = converter.gesture_near;
+    o.gesture_far = converter.gesture_far;
+    o.turn_content_window_seconds = converter.turn_content_window_seconds;
     return OrDie(Stylize(model, source, {{&style, Curve::Constant(1)}}, o), "stylize").clip;
   });
   add("stream, default (the server's default config)", stream([](StreamOptions&, const StyleBank*) {}));
