@@ -138,6 +138,12 @@ int main(int argc, char** argv) {
   double near = StylizeOptions().gesture_near, far = StylizeOptions().gesture_far;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") {
+      std::printf("usage: MOTIONSTYLE_DATA=DIR gesture_quality [--raise R] [--wave W] [--styles S] [--parts P]\n"
+                  "  [--gesture-near 0.4] [--gesture-far 0.75] [--rigid] [--no-gestures] [--verbose]\n"
+                  "Issue 11's gestures against walking styles (bench/RESULTS.md).\n");
+      return 0;
+    }
     if (flag == "--rigid" || flag == "--no-gestures" || flag == "--verbose") {
       (flag == "--rigid" ? rigid : flag == "--verbose" ? verbose : no_gestures) = true;
       continue;
