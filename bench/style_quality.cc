@@ -12,7 +12,8 @@
 //
 //   MOTIONSTYLE_DATA=/work/shared/data build/bench/style_quality [--sources 10] [--styles-per 2] [--held-out 3]
 //       [--components 12] [--window 1] [--foot-strength 0.7] [--foot-threshold 2] [--foot-smoothing 0]
-//       [--foot-lookahead 6] [--gestures 1] [--gesture-near 0.4] [--gesture-far 0.75] [--turn-window 0.6]
+//       [--foot-release 6] [--foot-lookahead 6] [--gestures 1] [--gesture-near 0.4] [--gesture-far 0.75]
+//       [--turn-window 0.6]
 //
 // Data: dataset-2 straight walks. Per style (active, elderly, exhausted, feminine, masculine,
 // youthful): the first `--styles-per` takes are style clips, the last `--held-out` are never
@@ -160,8 +161,17 @@ int main(int argc, char** argv) {
   FootCleanupOptions feet;  // both paths'
   int foot_lookahead = StreamOptions().foot_lookahead_frames;
   ConverterOptions converter;  // both paths' gesture and turn-window options
-  for (int i = 1; i + 1 < argc; i += 2) {
+  for (int i = 1; i < argc; i += 2) {
     const std::string flag = argv[i];
+    if (flag == "--help" || flag == "-h") {
+      std::printf("usage: MOTIONSTYLE_DATA=DIR style_quality [--sources 10] [--styles-per 2] [--held-out 3]\n"
+                  "  [--components 12] [--window 1] [--foot-strength 0.7] [--foot-threshold 2] [--foot-smoothing 0]\n"
+                  "  [--foot-release 6] [--foot-lookahead 6] [--gestures 1] [--gesture-near 0.4] [--gesture-far 0.75]\n"
+                  "  [--turn-window 0.6]\n"
+                  "Issue 10's table: the same real pairs offline and through every stream path (bench/RESULTS.md).\n");
+      return 0;
+    }
+    if (i + 1 >= argc) Die(flag + " needs a value");
     const char* value = argv[i + 1];
     if (flag == "--sources") num_sources = std::atoi(value);
     else if (flag == "--styles-per") styles_per = std::atoi(value);
@@ -171,6 +181,7 @@ int main(int argc, char** argv) {
     else if (flag == "--foot-strength") feet.strength = std::atof(value);
     else if (flag == "--foot-threshold") feet.contact_threshold = std::atof(value);
     else if (flag == "--foot-smoothing") feet.smoothing_frames = std::atof(value);
+    else if (flag == "--foot-release") feet.release_frames = std::atoi(value);
     else if (flag == "--foot-lookahead") foot_lookahead = std::atoi(value);
     else if (flag == "--gestures") converter.keep_gestures = std::atoi(value) != 0;
     else if (flag == "--gesture-near") converter.gesture_near = std::atof(value);

@@ -59,8 +59,8 @@ TEST(FootContactCleanup, RemovesMostOfTheSlidingAtFullStrength) {
   const Clip cleaned = CleanUpFootContacts(layout, sliding, full);
   const Clip half = CleanUpFootContacts(layout, sliding, default_pull);
   const double before = FootSkating(layout, sliding), after = FootSkating(layout, cleaned);
-  std::printf("foot skating (cm/s): walk %.1f, with the drift %.1f, cleaned at strength 1 %.1f, at the default 0.7 %.1f\n",
-              FootSkating(layout, walk), before, after, FootSkating(layout, half));
+  std::printf("foot skating (cm/s): walk %.1f, with the drift %.1f, cleaned at strength 1 %.1f, at the default %.1f %.1f\n",
+              FootSkating(layout, walk), before, after, default_pull.strength, FootSkating(layout, half));
   ASSERT_GT(before, 5);
   EXPECT_LE(after, 0.25 * before);
   EXPECT_LT(FootSkating(layout, half), before);
@@ -140,9 +140,10 @@ TEST(FootContactCleanup, FramesAwayFromContactsAreUntouched) {
   int far_frames = 0, near_changed = 0;
   for (int side = 0; side < 2; ++side) {
     for (int f = 0; f < frames; ++f) {
-      // Far: no contact of this foot within ramp_frames (+1 for safety) either way.
+      // Far: no contact of this foot within its fades (+1 frame for safety): release_frames
+      // before this frame, ramp_frames after it.
       bool near = false;
-      for (int g = std::max(0, f - options.ramp_frames - 1); g <= std::min(frames - 1, f + options.ramp_frames + 1); ++g)
+      for (int g = std::max(0, f - options.release_frames - 1); g <= std::min(frames - 1, f + options.ramp_frames + 1); ++g)
         near = near || contact[2 * static_cast<std::size_t>(g) + side];
       for (const int j : leg_joints[side]) {
         const double d = RotationDifference(out.rotation(f, j), sliding.rotation(f, j));
@@ -165,8 +166,60 @@ TEST(FootContactCleanup, FramesAwayFromContactsAreUntouched) {
     }
   }
   std::printf("%d leg-frames away from contacts (untouched), %d leg joints changed near them\n", far_frames, near_changed);
-  EXPECT_GT(far_frames, frames / 4);
+  EXPECT_GT(far_frames, frames / 8);  // the synthetic steps leave short gaps between the fades
   EXPECT_GT(near_changed, 0);
+}
+
+// At full pull a planted foot stays where it landed (the middle of the contact's first
+// min_contact_frames frames) for the whole contact, while the root drifts: a real walk of the
+// bundled data, its root swaying 4 cm sideways. Where the foot slid far (late in a long
+// contact, the heel already up) the straightened leg cannot reach all the way back.
+TEST(FootContactCleanup, APlantedFootStaysWhereItLanded) {
+  const FeatureLayout& layout = testing::BundledModel().layout;
+  Clip clip = testing::ExampleClip("dataset-2_walk_elderly_009.bvh");
+  for (int f = 0; f < clip.num_frames; ++f)
+    clip.translation(f, layout.trajectory_joint) += Vec3(4 * std::sin(2 * M_PI * 0.7 * f / clip.frame_rate), 0, 0);
+  FootCleanupOptions full;
+  full.strength = 1;
+  full.max_correction = 1e9;
+  const Clip out = CleanUpFootContacts(layout, clip, full);
+  const FootJoints feet = FindFeet(layout);
+  const std::vector<bool> contact = FootContacts(layout, clip, full.contact_threshold);
+  const std::vector<Vec3> before = WorldPositions(clip), after = WorldPositions(out);
+  const int frames = clip.num_frames, J = clip.num_joints();
+  const auto at = [J](const std::vector<Vec3>& p, int f, int joint) { return p[static_cast<std::size_t>(f) * J + joint]; };
+  constexpr double kNear = 10;  // cm from the landing: well within the leg's reach
+  int contacts = 0, contact_frames = 0, near_frames = 0;
+  double worst_near = 0, off_sum = 0, moved_sum = 0;
+  for (int side = 0; side < 2; ++side) {
+    const int foot = side == 0 ? feet.left : feet.right;
+    for (int start = 0; start < frames;) {
+      int end = start;
+      while (end < frames && contact[2 * static_cast<std::size_t>(end) + side]) ++end;
+      if (end - start >= full.min_contact_frames) {
+        ++contacts;
+        const Vec3 landed = at(before, start + (full.min_contact_frames - 1) / 2, foot);
+        for (int f = start; f < end; ++f) {
+          Vec3 off = at(after, f, foot) - landed, moved = at(before, f, foot) - landed;
+          off.y() = moved.y() = 0;
+          off_sum += off.norm();
+          moved_sum += moved.norm();
+          ++contact_frames;
+          if (moved.norm() > kNear) continue;
+          ++near_frames;
+          worst_near = std::max(worst_near, off.norm());
+        }
+      }
+      start = std::max(end, start + 1);
+    }
+  }
+  std::printf("%d contacts: the foot within %.3f cm of where it landed in the %d frames it had slid up to %.0f cm "
+              "from there; over all %d contact frames %.2f cm off on average, where it had slid %.2f cm\n",
+              contacts, worst_near, near_frames, kNear, contact_frames, off_sum / contact_frames, moved_sum / contact_frames);
+  ASSERT_GT(contacts, 4);
+  ASSERT_GT(near_frames, 100);
+  EXPECT_LE(worst_near, 0.1);
+  EXPECT_LE(off_sum, 0.05 * moved_sum);
 }
 
 TEST(FootContactCleanup, EmptyClipIsReturnedUnchanged) {
@@ -185,15 +238,11 @@ double MaxJointMove(const Clip& clip, int joint) {
   return worst;
 }
 
-// KNOWN BUG (disabled so CI stays green; run with --gtest_also_run_disabled_tests).
-// SolveTwoBone takes the knee's bending plane from cross(hip->ankle, hip->knee). On a straight
-// leg that is zero and the fallback, the hip's world X axis, bends this skeleton's knee
-// backwards; on a nearly straight leg its sign follows the rounding noise of the pose. The
-// synthetic walk's stance leg is straight (knee angle exactly 0 for half the cycle), so the
-// clean-up bends the knee backwards in some frames and forwards in the next: the knee jumps
-// ~20-30 cm in one frame where the walk moves it 6 cm. The converter runs the clean-up by
-// default, so this shows in Stylize's output too (largest joint move 30 cm vs 6.5 cm without
-// the clean-up).
+// The synthetic walk's stance leg is straight (knee angle exactly 0 for half the cycle). A
+// knee plane taken from cross(hip->ankle, hip->knee) is zero there and follows rounding noise
+// near it, which once bent the knee backwards in one frame and forwards in the next (a 20-30
+// cm jump where the walk moves it 6 cm); SolveTwoBone bends it in the plane of the leg and the
+// walking direction instead, and this keeps it so.
 TEST(FootContactCleanup, StraightLegsDoNotFlipTheKnee) {
   const FeatureLayout layout = SyntheticLayout();
   const Clip walk = Walk();

@@ -62,7 +62,7 @@ TEST(StreamStylizerRealData, StreamedIsCloseToOffline) {
         EXPECT_EQ(streamed.clip.num_frames, offline.clip.num_frames);
         // One core, the same statistics: what differs is the stream's shorter smoothing reach
         // and, with the content term, its trailing rather than centred average; with the foot
-        // clean-up, its floor and anchors read within the stream's lookahead.
+        // clean-up, its floor read within the stream's lookahead (its anchors are offline's).
         EXPECT_LE(error, content ? 3.0 : feet ? 1.0 : 0.5);
         // Frames arrive `chunk` at a time, so an output frame can wait for the rest of its message.
         EXPECT_LE(streamed.worst_wait, stream->Lookahead() + chunk - 1);

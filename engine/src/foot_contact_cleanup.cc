@@ -168,21 +168,26 @@ int ShiftReach(const FootCleanupOptions& o) {
 
 // The horizontal correction frame `f` (kept: its foot position and weight are held) gets on
 // `side`, before smoothing. Inside a contact the pull is `strength`; it fades in over the
-// `ramp_frames` before the contact and out over those after, so the leg eases onto and off its
-// anchor; where two contacts' fades meet, the stronger pull wins.
+// `ramp_frames` before the contact and out over the `release_frames` after it (a smoothstep
+// each way), so the leg eases onto and off its anchor; where two contacts' fades meet, the
+// stronger pull wins.
 Vec3 ShiftAt(FootCleaner::State& s, long f, int side) {
   const FootCleanupOptions& o = s.options;
   Vec3 shift = Vec3::Zero();
   double best = 0;
   for (Contact& c : s.contacts[side]) {
     if (c.start - o.ramp_frames > f) break;
-    if (f >= c.end + o.ramp_frames || c.end - c.start < o.min_contact_frames) continue;
+    if (f >= c.end + o.release_frames || c.end - c.start < o.min_contact_frames) continue;
     if (!c.anchored) {
-      c.anchor = s.foot_position[(c.start + c.end) / 2 - s.kept][side];
+      // Where the foot landed: the middle of the contact's first min_contact_frames frames
+      // (known as soon as the contact is, so a stream anchors where offline does).
+      const long landing = std::max(1, o.min_contact_frames);
+      c.anchor = s.foot_position[c.start + (landing - 1) / 2 - s.kept][side];
       c.anchored = true;
     }
     const long outside = f < c.start ? c.start - f : f >= c.end ? f - c.end + 1 : 0;
-    const double w = o.strength * (1.0 - outside / (o.ramp_frames + 1.0)) * s.weight[f - s.kept];
+    const double t = 1.0 - outside / ((f < c.start ? o.ramp_frames : o.release_frames) + 1.0);
+    const double w = o.strength * t * t * (3 - 2 * t) * s.weight[f - s.kept];  // smoothstep: no kink
     if (w <= best) continue;
     Vec3 d = c.anchor - s.foot_position[f - s.kept][side];
     d.y() = 0;
@@ -245,7 +250,7 @@ void EmitOne(FootCleaner::State& s, std::vector<FramePose>* out) {
     s.foot_position.pop_front();
   }
   for (auto& contacts : s.contacts)
-    while (!contacts.empty() && !contacts.front().open && contacts.front().end + o.ramp_frames <= s.kept)
+    while (!contacts.empty() && !contacts.front().open && contacts.front().end + std::max(o.ramp_frames, o.release_frames) <= s.kept)
       contacts.pop_front();
   for (; s.height_begin < s.emitted - FootCleaner::kFloorHistoryFrames; ++s.height_begin)
     for (int side = 0; side < 2; ++side) {
