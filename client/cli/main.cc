@@ -19,6 +19,7 @@
 #include "motionstyle/clip.h"
 #include "motionstyle/latency_stats.h"
 #include "motionstyle/time_map.h"
+#include "rig_flags.h"
 
 namespace ms = motionstyle;
 
@@ -35,28 +36,8 @@ struct StylizeArgs {
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false;
-  std::string map;
-  ms::RigOptions rig;
+  ms::cli::RigArgs rig;  // --map, --units, --up: how the server finds the roles of a rig that is not the model's
 };
-
-// --map, --units, --up: how the server finds the roles of a rig that is not the model's.
-void AddRigOptions(CLI::App* cmd, std::string* map, ms::RigOptions* rig) {
-  cmd->add_option("--map", *map, "rig map: JSON of role -> joint name (roles it leaves out: by naming convention)")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--units", rig->units, "length unit of the file")
-      ->check(CLI::IsMember({"auto", "cm", "m", "mm", "dm", "in"}))->capture_default_str();
-  cmd->add_option("--up", rig->up, "up axis of the file")
-      ->check(CLI::IsMember({"auto", "y", "z", "x", "-y", "-z", "-x"}))->capture_default_str();
-}
-
-// The rig options with the map file read.
-absl::StatusOr<ms::RigOptions> ReadRigOptions(const std::string& map, ms::RigOptions rig) {
-  if (map.empty()) return rig;
-  auto roles = ms::ReadRigMap(map);
-  if (!roles.ok()) return roles.status();
-  rig.map = *std::move(roles);
-  return rig;
-}
 
 void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--in", a->in, "source clip (BVH) on any humanoid rig")->required()->check(CLI::ExistingFile);
@@ -75,7 +56,7 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--parts", a->parts,
                   "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
                   "spine-and-head, or joint names, comma-separated); the rest of the body keeps the input's motion");
-  AddRigOptions(cmd, &a->map, &a->rig);
+  ms::cli::AddRigOptions(cmd, &a->rig);
 }
 
 int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<double>& weights) {
@@ -94,7 +75,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.clean_up_feet = !a.no_feet;
   options.keep_gestures = !a.no_gestures;
   options.realtime = a.realtime;
-  auto rig = ReadRigOptions(a.map, a.rig);
+  auto rig = ms::cli::ReadRigOptions(a.rig);
   if (!rig.ok()) return Fail(rig.status());
   options.input_rig = *std::move(rig);
   auto warp = ms::cli::ParseSeconds(a.max_warp);
@@ -150,11 +131,11 @@ int main(int argc, char** argv) {
   info->add_flag("--json", info_json, "print the ModelInfo as JSON");
   auto* health = app.add_subcommand("health", "grpc.health.v1 Check: exit 0 when SERVING, 1 otherwise");
   auto* reg = app.add_subcommand("register", "register a style clip and print its id");
-  std::string reg_file, reg_name, reg_map;
-  ms::RigOptions reg_rig;
+  std::string reg_file, reg_name;
+  ms::cli::RigArgs reg_rig;
   reg->add_option("FILE", reg_file, "style clip (BVH) on any humanoid rig")->required()->check(CLI::ExistingFile);
   reg->add_option("--name", reg_name, "a name for people (default: the file's stem)");
-  AddRigOptions(reg, &reg_map, &reg_rig);
+  ms::cli::AddRigOptions(reg, &reg_rig);
   auto* styles = app.add_subcommand("styles", "list the registered styles");
   auto* del = app.add_subcommand("delete", "delete a registered style");
   std::string del_id;
@@ -270,7 +251,7 @@ int main(int argc, char** argv) {
     return *status == grpc::health::v1::HealthCheckResponse::SERVING ? 0 : 1;
   }
   if (reg->parsed()) {
-    auto rig = ReadRigOptions(reg_map, reg_rig);
+    auto rig = ms::cli::ReadRigOptions(reg_rig);
     if (!rig.ok()) return Fail(rig.status());
     auto style = client.RegisterStyleFile(reg_file, reg_name, *rig);
     if (!style.ok()) return Fail(style.status());

@@ -27,23 +27,10 @@ Clip LoadClipOrExit(const std::string& path, Bvh* bvh_out) {
   return *std::move(clip);
 }
 
-void AddRigOptions(CLI::App* cmd, RigArgs* args) {
-  cmd->add_option("--map", args->map_path, "Rig map: JSON of role -> joint name (roles the map leaves out come from the naming conventions)")
-      ->check(CLI::ExistingFile);
-  cmd->add_option("--units", args->options.units, "Length unit of the file")
-      ->check(CLI::IsMember({"auto", "cm", "m", "mm", "dm", "in"}))->capture_default_str();
-  cmd->add_option("--up", args->options.up, "Up axis of the file")
-      ->check(CLI::IsMember({"auto", "y", "z", "x", "-y", "-z", "-x"}))->capture_default_str();
-}
-
 RigOptions RigOptionsOrExit(const RigArgs& args) {
-  RigOptions options = args.options;
-  if (!args.map_path.empty()) {
-    auto map = ReadRigMap(args.map_path);
-    if (!map.ok()) Fail(std::string(map.status().message()));
-    options.map = *std::move(map);
-  }
-  return options;
+  auto options = ReadRigOptions(args);
+  if (!options.ok()) Fail(std::string(options.status().message()));
+  return *std::move(options);
 }
 
 RigBinding BindRigOrExit(const Model& model, const Clip& clip, const std::string& path, const RigOptions& options) {

@@ -9,6 +9,7 @@
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
 #include "motionstyle/model.h"
+#include "rig_flags.h"
 
 namespace motionstyle::cli {
 
@@ -19,13 +20,8 @@ Model LoadModelOrExit(const std::string& path);
 // Exits(1) with the error.
 Clip LoadClipOrExit(const std::string& path, Bvh* bvh = nullptr);
 
-// --map, --units and --up on `cmd`, filling `options` (and `map_path`, read by RigOptionsOrExit).
-struct RigArgs {
-  std::string map_path;
-  RigOptions options;
-};
-void AddRigOptions(CLI::App* cmd, RigArgs* args);
-// The options with the map file read. Exits(1) with the error.
+// The options of AddRigOptions's flags (rig_flags.h) with the map file read. Exits(1) with
+// the error.
 RigOptions RigOptionsOrExit(const RigArgs& args);
 
 // The binding of the clip at `path` (loaded as LoadClipOrExit) to the model. Exits(1) with
