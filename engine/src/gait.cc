@@ -20,12 +20,11 @@ std::vector<Vec3> ReferencePositions(const FeatureLayout& layout) {
 
 // Lag (in frames, fractional) of the highest autocorrelation peak of `x` between min_lag and
 // max_lag, or 0 when no peak reaches `min_correlation`.
-double AutocorrelationPeriod(const std::vector<double>& x, int min_lag, int max_lag, double min_correlation) {
-  const int n = static_cast<int>(x.size());
+double AutocorrelationPeriod(const double* x, int n, int min_lag, int max_lag, double min_correlation) {
   max_lag = std::min(max_lag, n / 2);
   if (max_lag <= min_lag + 1) return 0;
   double mean = 0;
-  for (double v : x) mean += v;
+  for (int i = 0; i < n; ++i) mean += x[i];
   mean /= n;
   std::vector<double> centred(n);
   for (int i = 0; i < n; ++i) centred[i] = x[i] - mean;
@@ -72,24 +71,33 @@ FootJoints FindFeet(const FeatureLayout& layout) {
   return feet;
 }
 
-double Cadence(const FeatureLayout& layout, const Clip& clip) {
-  const FootJoints feet = FindFeet(layout);
-  if (!feet.ok() || clip.num_frames < 8) return 0;
+std::vector<double> FootLead(const FeatureLayout& layout, const FootJoints& feet, const Clip& clip) {
+  if (!feet.ok()) return {};
+  const std::vector<int> chain = WithAncestors(clip.skeleton, {feet.left, feet.right, layout.trajectory_joint});
   const int joints = clip.num_joints();
   std::vector<Quat> world_rotations(joints);
   std::vector<Vec3> positions(joints);
-  std::vector<double> separation(clip.num_frames);
+  std::vector<double> lead(clip.num_frames);
   for (int f = 0; f < clip.num_frames; ++f) {
-    ForwardKinematics(clip.skeleton, &clip.rotation(f, 0), &clip.translation(f, 0), world_rotations.data(),
+    ForwardKinematics(clip.skeleton, chain, &clip.rotation(f, 0), &clip.translation(f, 0), world_rotations.data(),
                       positions.data());
     const double heading = HeadingOf(layout, world_rotations[layout.trajectory_joint]);
     const Vec3 forward(std::sin(heading), 0, std::cos(heading));
-    separation[f] = (positions[feet.left] - positions[feet.right]).dot(forward);
+    lead[f] = (positions[feet.left] - positions[feet.right]).dot(forward);
   }
-  const double fps = clip.frame_rate;
-  const double period = AutocorrelationPeriod(separation, static_cast<int>(std::floor(0.4 * fps)),
-                                              static_cast<int>(std::ceil(3.0 * fps)), 0.3);
-  return period > 0 ? 2 * fps / period : 0;
+  return lead;
+}
+
+double CadenceOfFootLead(const double* lead, int count, double frame_rate) {
+  if (count < 8) return 0;
+  const double period = AutocorrelationPeriod(lead, count, static_cast<int>(std::floor(0.4 * frame_rate)),
+                                              static_cast<int>(std::ceil(3.0 * frame_rate)), 0.3);
+  return period > 0 ? 2 * frame_rate / period : 0;
+}
+
+double Cadence(const FeatureLayout& layout, const Clip& clip) {
+  const std::vector<double> lead = FootLead(layout, FindFeet(layout), clip);
+  return CadenceOfFootLead(lead.data(), static_cast<int>(lead.size()), clip.frame_rate);
 }
 
 std::vector<bool> FootContacts(const FeatureLayout& layout, const Clip& clip, double threshold) {

@@ -183,7 +183,8 @@ struct StreamStylizer::State {
   double fps = 30;
 
   // Source side, by source frame.
-  Clip recent;                       // the last seconds of source as a clip (the cadence estimate)
+  FootJoints gait_feet;              // the layout's feet (gait.h FindFeet)
+  std::vector<double> foot_lead;     // the cadence signal (gait.h FootLead) of the last seconds of source
   Window<Eigen::RowVectorXf> pose;   // features
   Window<Eigen::RowVectorXf> mirrored_pose;
   Window<double> x, z, heading, height;
@@ -323,19 +324,13 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
     s.height.push_back(p.dot(kUp));
     s.heading.push_back(h);
   }
-  // Keep the last few seconds as a clip for the cadence estimate: appended to, and cut back
-  // to those seconds only when it holds twice as many, so a frame costs O(1).
-  Clip& recent = s.recent;
-  recent.rotations.insert(recent.rotations.end(), frames.rotations.begin(), frames.rotations.end());
-  recent.translations.insert(recent.translations.end(), frames.translations.begin(), frames.translations.end());
-  recent.num_frames += frames.num_frames;
-  const int keep = static_cast<int>(kCadenceWindowSeconds * s.fps);
-  if (!s.options.whole_clip && recent.num_frames > 2 * keep) {
-    const std::size_t drop = static_cast<std::size_t>(recent.num_frames - keep) * recent.num_joints();
-    recent.rotations.erase(recent.rotations.begin(), recent.rotations.begin() + drop);
-    recent.translations.erase(recent.translations.begin(), recent.translations.begin() + drop);
-    recent.num_frames = keep;
-  }
+  // Keep the last few seconds of the cadence signal, read once per frame: appended to, and
+  // cut back to those seconds only when it holds twice as many, so a frame costs O(1).
+  const std::vector<double> lead = FootLead(layout, s.gait_feet, frames);
+  s.foot_lead.insert(s.foot_lead.end(), lead.begin(), lead.end());
+  const std::size_t keep = static_cast<std::size_t>(kCadenceWindowSeconds * s.fps);
+  if (!s.options.whole_clip && s.foot_lead.size() > 2 * keep)
+    s.foot_lead.erase(s.foot_lead.begin(), s.foot_lead.end() - static_cast<long>(keep));
   s.frames_in += frames.num_frames;
   return absl::OkStatus();
 }
@@ -448,11 +443,11 @@ const LatentStatistics& CurrentStatistics(State& s) {
 // Cadence of the source frames up to `last` (the last kCadenceWindowSeconds of them): fixed by
 // the decision it serves, not by how much has arrived.
 double RecentCadence(const State& s, long last) {
-  const long recent_first = s.frames_in - s.recent.num_frames;
-  const int end = static_cast<int>(std::min<long>(s.recent.num_frames, last + 1 - recent_first));
+  const long held = static_cast<long>(s.foot_lead.size()), first = s.frames_in - held;
+  const int end = static_cast<int>(std::min<long>(held, last + 1 - first));
   const int begin = std::max(0, end - static_cast<int>(kCadenceWindowSeconds * s.fps));
   if (end - begin < kCadenceMinimumSeconds * s.fps) return 0;
-  return Cadence(*s.layout, SubClip(s.recent, begin, end));
+  return CadenceOfFootLead(s.foot_lead.data() + begin, end - begin, s.fps);
 }
 
 // Decides every patch of a track that the available latents allow, with their seams, and
@@ -1191,7 +1186,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   if (options.clean_up_feet)
     s->feet = std::make_unique<FootCleaner>(model.layout, FeetOptions(options),
                                             options.whole_clip ? FootCleaner::kWholeClip : FootLookahead(options));
-  s->recent = RestClip(model.layout.skeleton, 0, s->fps);
+  s->gait_feet = FindFeet(model.layout);
   for (std::size_t i = 0; i < styles.size(); ++i) {
     Track t;
     t.bank = styles[i];
@@ -1232,7 +1227,8 @@ void StreamStylizer::Finish(std::vector<StreamFrame>* out) {
     const Eigen::RowVectorXd mirror_mean =
         s.mirror_prefix.size() ? (s.mirror_prefix[s.mirror_prefix.end() - 1] / static_cast<double>(s.mirror_prefix.end())).eval()
                                : (s.sum / static_cast<double>(s.counted)).eval();  // no content term: not read
-    s.known = FromSums(s.sum, s.sum_outer, s.counted, mirror_mean, Cadence(*s.layout, s.recent));
+    s.known = FromSums(s.sum, s.sum_outer, s.counted, mirror_mean,
+                       CadenceOfFootLead(s.foot_lead.data(), static_cast<int>(s.foot_lead.size()), s.fps));
     s.whitened = Whiten(s.known->whitening, Rows(s.latent, 0, s.latent.end(), s.kernels->latent()));
     for (Track& t : s.tracks) t.search = std::make_unique<PatchSearch>(s.whitened, *t.bank);
     KeepTimingWithoutGait(s);
@@ -1355,7 +1351,7 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
 std::size_t StreamStylizer::MemoryBytes() const {
   const State& s = *state_;
   const std::size_t row = sizeof(float) * s.layout->pose_dim(), latent_row = sizeof(float) * s.model->weights.w2.rows();
-  std::size_t bytes = sizeof(State) + s.recent.rotations.size() * (sizeof(Quat) + sizeof(Vec3));
+  std::size_t bytes = sizeof(State) + s.foot_lead.capacity() * sizeof(double);
   bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
   bytes += (s.latent.size() + s.latent_trailing_sum.size()) * latent_row;
   bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();

@@ -26,6 +26,14 @@ FootJoints FindFeet(const FeatureLayout& layout);
 // least 0.3), for example standing or waving, or when it is shorter than two cycles would be.
 double Cadence(const FeatureLayout& layout, const Clip& clip);
 
+// Cadence's signal, one value per frame of `clip`: how far the left foot leads the right
+// along the walking direction (the trajectory joint's heading). Empty when `feet` is not ok.
+// Frames can be read as they arrive (each value depends on its own frame only).
+std::vector<double> FootLead(const FeatureLayout& layout, const FootJoints& feet, const Clip& clip);
+
+// Cadence (as above) from FootLead's values of `count` consecutive frames at `frame_rate`.
+double CadenceOfFootLead(const double* lead, int count, double frame_rate);
+
 // Per frame and foot (frame-major, [left, right]): whether the foot is on the floor, that is
 // within `threshold` (clip units) of that foot's floor: its 2nd-percentile height over the
 // clip, which a single glitched frame cannot pull down.
