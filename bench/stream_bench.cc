@@ -7,6 +7,7 @@
 //
 // The source is a real dataset-2 walk looped (the default model's skeleton).
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 
@@ -72,7 +73,16 @@ void BM_Stream(benchmark::State& state) {
     frames += chunk;
   }
   state.SetItemsProcessed(frames);
-  state.counters["stream_bytes"] = static_cast<double>(stream->MemoryBytes());
+  // The most a stream holds over two passes of the clip (untimed: a fresh stream).
+  auto fresh = *StreamStylizer::Create(model, {&bank}, {1.0}, options);
+  std::size_t peak = 0;
+  for (int pass = 0; pass < 2; ++pass)
+    for (const Clip& message : messages) {
+      out.clear();
+      if (!fresh->Push(message, &out).ok()) state.SkipWithError("push failed");
+      peak = std::max(peak, fresh->MemoryBytes());
+    }
+  state.counters["stream_bytes"] = static_cast<double>(peak);
   state.SetLabel(std::string("products on ") + WindowKernels::InstructionSet());
 }
 BENCHMARK(BM_Stream)->ArgsProduct({{1, 8}, {0, 1}, {1, 0}, {1}});
