@@ -1027,7 +1027,10 @@ void Trim(State& s) {
     s.reach.DropBefore(oldest_needed);
     s.gesture.DropBefore(oldest_needed);
     s.gesture_raw.DropBefore(oldest_needed - kGestureHold);
-    s.distance.DropBefore(std::min(oldest_needed, s.distance_cursor));
+    // The style-stride root reads the path from its cursor on (whole clips only); the
+    // source root never reads it, and a stream's path must not grow with the stream.
+    s.distance.DropBefore(s.options.root == RootMode::kStyleStride ? std::min(oldest_needed, s.distance_cursor)
+                                                                   : oldest_needed);
     s.latent.DropBefore(oldest_needed);
     s.latent_trailing_sum.DropBefore(oldest_needed);
     s.mirror_prefix.DropBefore(oldest_needed / kMirrorStride - 1);
@@ -1357,7 +1360,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();
   for (const State::Layer& layer : s.layers)
     bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
-  bytes += (s.x.size() * 4 + s.output_at.size() + s.mixed_source.size() * 5) * sizeof(double);
+  bytes += (s.x.size() * 4 + s.distance.size() + s.output_at.size() + s.mixed_source.size() * 5) * sizeof(double);
   bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
