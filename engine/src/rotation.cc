@@ -38,15 +38,22 @@ double WrapNear(double angle, double target) {
 // The canonical decomposition: outer angles in [-pi, pi], middle angle in [-pi/2, pi/2].
 // Following Mike Day's "Euler angles from a rotation matrix": take the first angle from the
 // matrix, then the last from the matrix with the first undone, which stays exact near gimbal
-// lock where both formulas for the first angle's sine and cosine go to zero.
-Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order) {
+// lock where both formulas for the first angle's sine and cosine go to zero. `cos_middle`,
+// when given, gets the middle angle's cosine (as computed, without trigonometry).
+Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order, double* cos_middle = nullptr) {
   const int i = order[0], j = order[1], k = order[2];
   const double s = Parity(order);
   const Eigen::Matrix3d m = q.normalized().toRotationMatrix();
-  const double first = std::atan2(-s * m(j, k), m(k, k));
-  const double middle = std::atan2(s * m(i, k), std::hypot(m(i, i), m(i, j)));
-  const Eigen::Matrix3d rest = Eigen::AngleAxisd(-first, Vec3::Unit(i)).toRotationMatrix() * m;
-  const double last = std::atan2(s * rest(j, i), rest(j, j));
+  const double y = -s * m(j, k), x = m(k, k);
+  const double first = std::atan2(y, x);
+  const double middle_cos = std::hypot(m(i, i), m(i, j));
+  const double middle = std::atan2(s * m(i, k), middle_cos);
+  if (cos_middle) *cos_middle = middle_cos;
+  // Row j of Ri(-first) m, with first's sine and cosine read off y and x (no trigonometry):
+  // Ri(-first) has cos(first) at (j, j) and (k, k), s sin(first) at (j, k).
+  const double r = std::hypot(x, y), c1 = r > 0 ? x / r : 1.0, s1 = r > 0 ? y / r : 0.0;
+  const double rest_ji = c1 * m(j, i) + s * s1 * m(k, i), rest_jj = c1 * m(j, j) + s * s1 * m(k, j);
+  const double last = std::atan2(s * rest_ji, rest_jj);
   return Vec3(first, middle, last);
 }
 
@@ -81,8 +88,9 @@ Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order) {
 
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near) {
   assert(IsTaitBryan(order));
-  const Vec3 canonical = CanonicalEuler(q, order);
-  if (std::cos(canonical[1]) < kGimbalLockCos) return LockedEulerNear(canonical, order, near);
+  double cos_middle = 0;
+  const Vec3 canonical = CanonicalEuler(q, order, &cos_middle);
+  if (cos_middle < kGimbalLockCos) return LockedEulerNear(canonical, order, near);
 
   // Ri(a) Rj(b) Rk(c) == Ri(a + pi) Rj(pi - b) Rk(c + pi) for any three distinct axes, since a
   // half turn about one axis negates the other two.
