@@ -23,6 +23,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <cstdlib>
 #include <filesystem>
 #include <optional>
@@ -262,6 +263,53 @@ int main(int argc, char** argv) {
     for (int c = 0; c < 4; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
     std::printf("\n%-14s %22.1f %22.1f %22.1f   foot skating, cm/s (every gesture take)\n", "", skating[0], skating[1],
                 skating[2]);
+  }
+
+  // A standing person is never close to a walk: the same lower-body distance, but against
+  // dataset-1's real standing gestures of the style (bow, bye, byebye, guide: one take each;
+  // 0 = those, 1 = their normal takes), for the normal takes stylised.
+  const std::vector<std::string> standing = {"bow", "bye", "byebye", "guide"};
+  const std::map<std::string, std::string> dataset1_style = {{"elderly", "old"},       {"active", "active"},
+                                                             {"exhausted", "tired"},   {"feminine", "feminine"},
+                                                             {"masculine", "masculinity"}, {"youthful", "childish"}};
+  std::vector<Clip> standing_normal;
+  for (const std::string& g : standing)
+    for (const std::string& path : Takes(d1, "dataset-1_" + g + "_normal_")) standing_normal.push_back(Read(path));
+  std::vector<const Clip*> standing_neutral;
+  for (const Clip& c : standing_normal) standing_neutral.push_back(&c);
+  std::printf("\nlower-body style distance against real standing gestures of the style (%zu normal takes of "
+              "bow, bye, byebye, guide; 0 = the style's takes of them, 1 = the normal ones)\n%-14s %22s %22s %22s\n",
+              standing_normal.size(), "style", "outputs, gesture term", "outputs, without it", "the style's, left out");
+  for (std::size_t b = 0; b < banks.size(); ++b) {
+    const auto style = dataset1_style.find(bank_names[b].substr(0, bank_names[b].find('_')));
+    if (style == dataset1_style.end()) continue;
+    std::vector<Clip> real;
+    for (const std::string& g : standing)
+      for (const std::string& path : Takes(d1, "dataset-1_" + g + "_" + style->second + "_")) real.push_back(Read(path));
+    auto reference_of = [&](int left_out) {
+      std::vector<const Clip*> reference;
+      for (std::size_t i = 0; i < real.size(); ++i)
+        if (static_cast<int>(i) != left_out) reference.push_back(&real[i]);
+      return OrDie(BuildStyleReference(model.layout, reference, standing_neutral, lower), "standing reference");
+    };
+    const StyleReference ref = reference_of(-1);
+    double sum[3] = {0, 0, 0};
+    int count[3] = {0, 0, 0};
+    auto add = [&](int column, const StyleReference& r, const Clip& clip) {
+      auto d = StyleFrechetDistance(model.layout, r, clip);
+      const std::optional<double> n = d.ok() ? NormalisedStyleDistance(r, *d) : std::nullopt;
+      if (n) sum[column] += *n, ++count[column];
+    };
+    for (const Clip& source : standing_normal)
+      for (bool keep : {true, false}) {
+        StylizeOptions o = options;
+        o.keep_gestures = keep;
+        add(keep ? 0 : 1, ref, OrDie(Stylize(model, source, {WeightedStyle(&banks[b])}, o), "stylize").clip);
+      }
+    for (std::size_t i = 0; i < real.size(); ++i) add(2, reference_of(static_cast<int>(i)), real[i]);
+    std::printf("%-14s", bank_names[b].c_str());
+    for (int c = 0; c < 3; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
+    std::printf("\n");
   }
   return 0;
 }
