@@ -2,8 +2,9 @@
 
 A panel in the 3D view's sidebar (N, tab "Motionstyle"): the server's address, a style clip
 (a BVH file, registered on the server when the button is pressed, or the id of a style
-already registered), the strength and whether the result may change timing (elastic). "Stylize
-action" samples the active armature's current action at the server's frame rate, streams it
+already registered), the strength, whether the result may change timing (elastic), the body
+parts the style applies to (the rest keeps the source's motion) and whether gestures the style
+clip has no counterpart for (a wave, a raised hand) are kept. "Stylize action" samples the active armature's current action at the server's frame rate, streams it
 through the motionstyle Python client, and keys the result into a new action on the same
 armature, which becomes the active one; the original action is not changed (it gets a fake
 user so that it is kept when the file is saved). The server retargets, so any humanoid rig
@@ -102,6 +103,26 @@ class MotionstyleSettings(bpy.types.PropertyGroup):
     elastic: BoolProperty(name="Elastic", default=True,
                           description="Let the style change the timing (cadence); off keeps the source's timing "
                                       "and frame count")
+    # The server's body parts (body_mask.h); CUSTOM takes any comma-separated union of them and
+    # of the model's joint names, which the server checks.
+    parts: EnumProperty(
+        name="Parts", default="whole-body",
+        description="The body parts the style applies to; the rest of the body keeps the source's motion",
+        items=[("whole-body", "Whole body", "The style on every joint"),
+               ("lower-body", "Lower body", "Pelvis and legs: the style's gait under the source's upper body"),
+               ("upper-body", "Upper body", "Spine and everything above it; the source keeps its steps"),
+               ("legs", "Legs", "Thigh to toe, both legs"),
+               ("arms", "Arms", "Clavicle to hand, both arms"),
+               ("spine-and-head", "Spine and head", "Spine, chest, neck and head"),
+               ("CUSTOM", "Custom", "A comma-separated union of parts and model joint names, e.g. 'legs,Spine'")])
+    parts_custom: StringProperty(name="Custom parts",
+                                 description="Comma-separated parts (whole-body, lower-body, upper-body, legs, "
+                                             "left-leg, right-leg, arms, left-arm, right-arm, spine-and-head) "
+                                             "and model joint names")
+    keep_gestures: BoolProperty(name="Keep gestures", default=True,
+                                description="Where the source's hands do something the style clip has no "
+                                            "counterpart for (a wave, a raised hand), keep the source's arms; "
+                                            "off lets the style take the arms everywhere")
 
 
 def _rpc_message(grpc: ModuleType, error: Any, target: str, timeout: float) -> str:
@@ -158,6 +179,10 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
             if not style.startswith("sty_"):
                 raise StylizeError(f"expected a registered style id (sty_...), got '{style}'")
 
+        parts = settings.parts_custom.strip() if settings.parts == "CUSTOM" else settings.parts
+        if not parts:
+            raise StylizeError("Parts is Custom: name the body parts (e.g. 'legs,Spine') in the panel")
+
         motionstyle, grpc = load_client()
         preferences = _preferences(context)
         timeout = preferences.timeout if preferences else 300.0
@@ -182,7 +207,8 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
                                        1.0 / model_fps, armature_bvh.action_frames(armature, action, joints, times))
                 wm.progress_begin(0, len(times))
                 result = client.stylize_bvh(clip, style, strength=settings.strength, rigid=not settings.elastic,
-                                            name=f"action '{action.name}'",
+                                            parts=None if parts == "whole-body" else [parts],
+                                            keep_gestures=settings.keep_gestures, name=f"action '{action.name}'",
                                             on_frame=lambda frame: wm.progress_update(min(frame.index, len(times))))
         except grpc.RpcError as error:
             raise StylizeError(_rpc_message(grpc, error, target, timeout)) from error
@@ -199,6 +225,8 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
         styled["motionstyle_style"] = style_label
         styled["motionstyle_strength"] = settings.strength
         styled["motionstyle_elastic"] = settings.elastic
+        styled["motionstyle_parts"] = parts
+        styled["motionstyle_keep_gestures"] = settings.keep_gestures
         styled.use_fake_user = True
         action.use_fake_user = True          # still kept when the file is saved without a user
         armature.animation_data.action = styled
@@ -223,6 +251,10 @@ class MOTIONSTYLE_PT_panel(bpy.types.Panel):
         layout.prop(settings, "style_file" if settings.style_source == "FILE" else "style_id", text="")
         layout.prop(settings, "strength", slider=True)
         layout.prop(settings, "elastic")
+        layout.prop(settings, "parts")
+        if settings.parts == "CUSTOM":
+            layout.prop(settings, "parts_custom", text="")
+        layout.prop(settings, "keep_gestures")
         obj = context.active_object
         action = obj.animation_data.action if obj and obj.type == "ARMATURE" and obj.animation_data else None
         if action is not None:

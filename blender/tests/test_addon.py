@@ -12,8 +12,10 @@ object; keys written back are what was sent (decode then encode moves no joint);
 action" adds a new action on the same armature, the original untouched, with the frame count
 the Python client gets for the file (rigid and elastic), rotations that differ from the
 original, the hips at the same height, and (elastic) the same joint positions as the client's
-output for the file; a registered style id; a scene at 24 frames/s resampled; the server's
-errors as ERROR reports with no action added. Exits 1 on any failure, so Blender failing to
+output for the file; a registered style id; a scene at 24 frames/s resampled; body parts and the
+gesture switch reaching the server (the new action is the client's output for the file with
+the same parts, or without gesture keeping on a wave, and those differ from the defaults'); the
+server's errors as ERROR reports with no action added. Exits 1 on any failure, so Blender failing to
 start, the zip missing or the server not starting fail the test.
 """
 import math
@@ -38,6 +40,7 @@ ADDON_ZIP = os.environ.get("MOTIONSTYLE_ADDON_ZIP", os.path.join(ROOT, "build/bl
 EXAMPLES = os.environ.get("MOTIONSTYLE_EXAMPLES", os.path.join(ROOT, "examples"))
 SOURCE = os.path.join(EXAMPLES, "dataset-2_walk_normal_001.bvh")
 STYLE = os.path.join(EXAMPLES, "dataset-2_walk_active_001.bvh")
+WAVE = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")   # a standing wave goodbye
 SOURCE_FRAMES = 273  # examples/README.md
 ADDON = "motionstyle_addon"
 
@@ -128,6 +131,12 @@ class AddonTest(unittest.TestCase):
             for rigid, strength in ((True, 1.0), (False, 0.8)):
                 result = client.stylize_bvh(cls.client.read_bvh(SOURCE), STYLE, strength=strength, rigid=rigid)
                 cls.expected[rigid], cls.reference[rigid] = len(result.frames), result.frames
+            # Rigid references for the parts and the gesture switch (the add-on's settings in setUp).
+            cls.reference["lower-body"] = client.stylize_bvh(cls.client.read_bvh(SOURCE), STYLE, rigid=True,
+                                                             parts=["lower-body"]).frames
+            for keep in (True, False):
+                cls.reference[("wave", keep)] = client.stylize_bvh(cls.client.read_bvh(WAVE), STYLE, rigid=True,
+                                                                   keep_gestures=keep).frames
         print(f"the client's frame counts for {os.path.basename(SOURCE)} ({SOURCE_FRAMES} frames): "
               f"rigid {cls.expected[True]}, elastic {cls.expected[False]}")
 
@@ -147,6 +156,9 @@ class AddonTest(unittest.TestCase):
         self.settings.style_file = STYLE
         self.settings.strength = 1.0
         self.settings.elastic = False
+        self.settings.parts = "whole-body"
+        self.settings.parts_custom = ""
+        self.settings.keep_gestures = True
 
     def stylize(self, armature):
         """Runs the operator; returns the original action, its snapshot and the new action."""
@@ -197,6 +209,26 @@ class AddonTest(unittest.TestCase):
                 parent_rotation, parent_head = world[joint.parent]
                 world.append((parent_rotation @ rotation, parent_head + parent_rotation @ local))
         return [head for _, head in world]
+
+    def worst_against(self, armature, styled, path, reference, every=3) -> float:
+        """The largest distance (cm) between a joint of the new action and the same joint of
+        `reference`, output frames of the file at `path`, over every `every`th frame."""
+        ab = self.armature_bvh
+        source = self.client.read_bvh(path)
+        joints, _ = ab.rig_joints(armature, styled)
+        keyed = ab.action_frames(armature, styled, joints, [1.0 + k for k in range(len(reference))])
+        return max((a - b).length for k in range(0, len(reference), every)
+                   for a, b in zip(self.joint_positions(joints, [j.channels for j in joints], keyed[k]),
+                                   self.joint_positions(source.joints, [j.channels for j in source.joints],
+                                                        reference[k])))
+
+    def worst_between(self, path, first, second) -> float:
+        """The largest distance (cm) between a joint in two output frame lists of `path`."""
+        source = self.client.read_bvh(path)
+        channels = [j.channels for j in source.joints]
+        return max((a - b).length for k in range(0, min(len(first), len(second)), 3)
+                   for a, b in zip(self.joint_positions(source.joints, channels, first[k]),
+                                   self.joint_positions(source.joints, channels, second[k])))
 
     def test_sent_clip_is_the_source_file_and_the_motion_blender_shows(self):
         ab = self.armature_bvh
@@ -281,17 +313,53 @@ class AddonTest(unittest.TestCase):
         self.assertEqual(key_counts(styled), {expected})
         self.assertAlmostEqual(styled.frame_range[1], expected, delta=1e-4)
         # The new action is the server's answer for the file itself: the same joint positions.
-        ab = self.armature_bvh
-        source = self.client.read_bvh(SOURCE)
-        joints, _ = ab.rig_joints(armature, styled)
-        keyed = ab.action_frames(armature, styled, joints, [1.0 + k for k in range(expected)])
-        worst = max((a - b).length for k in range(0, expected, 3)
-                    for a, b in zip(self.joint_positions(joints, [j.channels for j in joints], keyed[k]),
-                                    self.joint_positions(source.joints, [j.channels for j in source.joints],
-                                                         self.reference[False][k])))
+        worst = self.worst_against(armature, styled, SOURCE, self.reference[False])
         print(f"  elastic: the new action vs the client's output for the file: worst joint {worst:.4f} cm")
         self.assertLess(worst, 0.5)
         self.assertGreater(self.mean_rotation_difference(armature, original, styled, range(1, expected, 4)), 1.0)
+
+    def test_body_parts_reach_the_server(self):
+        self.settings.parts = "lower-body"
+        armature = import_clip(SOURCE)
+        _, styled = self.stylize(armature)
+        self.assertEqual(styled["motionstyle_parts"], "lower-body")
+        reference = self.reference["lower-body"]
+        self.assertEqual(key_counts(styled), {len(reference)})
+        worst = self.worst_against(armature, styled, SOURCE, reference)
+        apart = self.worst_between(SOURCE, reference, self.reference[True])
+        print(f"  lower-body: the new action vs the client's lower-body output {worst:.4f} cm; "
+              f"lower-body vs whole body up to {apart:.1f} cm")
+        self.assertLess(worst, 0.5)
+        self.assertGreater(apart, 2.0)   # so a dropped setting would fail the line above
+
+    def test_custom_parts_and_their_errors(self):
+        self.settings.parts = "CUSTOM"
+        self.settings.parts_custom = " lower-body "
+        armature = import_clip(SOURCE)
+        _, styled = self.stylize(armature)
+        self.assertEqual(styled["motionstyle_parts"], "lower-body")
+        self.assertLess(self.worst_against(armature, styled, SOURCE, self.reference["lower-body"]), 0.5)
+        armature.animation_data.action = bpy.data.actions[styled["motionstyle_source_action"]]
+        self.settings.parts_custom = "legs,torso"
+        message = self.error(armature)
+        self.assertIn("INVALID_ARGUMENT", message)
+        self.assertIn("unknown body part 'torso'", message)
+        self.settings.parts_custom = ""
+        self.assertIn("name the body parts", self.error(armature))
+
+    def test_gesture_switch_reaches_the_server(self):
+        apart = self.worst_between(WAVE, self.reference[("wave", True)], self.reference[("wave", False)])
+        print(f"  wave: with and without gesture keeping up to {apart:.1f} cm apart")
+        self.assertGreater(apart, 5.0)   # the switch matters on this clip
+        for keep in (True, False):
+            clear_scene()
+            self.settings.keep_gestures = keep
+            armature = import_clip(WAVE)
+            _, styled = self.stylize(armature)
+            self.assertEqual(bool(styled["motionstyle_keep_gestures"]), keep)
+            worst = self.worst_against(armature, styled, WAVE, self.reference[("wave", keep)])
+            print(f"  wave, keep gestures {keep}: the new action vs the client's output {worst:.4f} cm")
+            self.assertLess(worst, 0.5)
 
     def test_registered_style_id(self):
         with self.client.Client(self.target) as client:
