@@ -180,6 +180,55 @@ TEST_F(ClientServerTest, StylizeClipRealtimeWithTransitionAndStrength) {
   EXPECT_LT(latency[latency.size() / 2], 300) << "median latency beyond the lookahead, ms";
 }
 
+// StylizeClipOptions::parts_to: Control.parts sent at its time, the stream opened with parts.
+// Before the ramp the output is the lower-body stream's; after it, close to a whole-body one.
+TEST_F(ClientServerTest, StylizeClipWithALivePartsRamp) {
+  auto fast = a_->RegisterStyleText(FormatBvh(Walk(2.4)), "fast");
+  ASSERT_TRUE(fast.ok()) << fast.status();
+  const Bvh source = Walk(1.8, 150);
+  StylizeClipOptions options;
+  options.rigid = true;  // one output frame per input frame: rows compare
+  auto run = [&](const std::string& parts, const StylizeClipOptions& o) {
+    auto result = a_->StylizeClip({{fast->style_id(), 1, parts}}, source, o);
+    EXPECT_TRUE(result.ok()) << result.status();
+    return result.ok() ? *std::move(result) : StylizeClipResult{};
+  };
+  const StylizeClipResult lower = run("lower-body", options);
+  const StylizeClipResult whole = run("whole-body", options);
+  StylizeClipOptions ramp = options;
+  ramp.parts_to = {"whole-body"};
+  ramp.parts_at = 2.5;
+  ramp.parts_over = 1;
+  const StylizeClipResult ramped = run("lower-body", ramp);
+  const int n = ramped.output.num_frames();
+  ASSERT_GT(n, 120);
+  ASSERT_EQ(lower.output.num_frames(), n);
+  ASSERT_EQ(whole.output.num_frames(), n);
+  auto row_distance = [&](const Bvh& a, const Bvh& b, int f) { return (a.motion.row(f) - b.motion.row(f)).norm(); };
+  // The ramp reaches back by the stream's lookahead at most (patches overlapping its start).
+  const double unchanged_until = ramp.parts_at - ramped.lookahead_frames / 30.0;
+  ASSERT_GT(unchanged_until, 0.9);
+  int compared = 0;
+  for (int f = 0; f < n && ramped.source_times[f] < unchanged_until; ++f, ++compared)
+    ASSERT_LT(row_distance(ramped.output, lower.output, f), 1e-9) << "frame " << f << ", before the ramp";
+  EXPECT_GT(compared, 20);
+  double apart = 0, left = 0;
+  for (int f = n - 30; f < n; ++f) {
+    apart += row_distance(lower.output, whole.output, f);
+    left += row_distance(ramped.output, whole.output, f);
+  }
+  EXPECT_GT(apart, 1.0) << "the parts must matter for the test to mean anything";
+  EXPECT_LT(left, 0.3 * apart) << "after the ramp the stream is near the whole-body one";
+  // A stream opened without parts refuses a live change, with the server's reason.
+  auto refused = a_->StylizeClip({{fast->style_id(), 1}}, source, [&] {
+    StylizeClipOptions o = ramp;
+    o.parts_to = {"whole-body", "legs"};  // one part too many
+    return o;
+  }());
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument) << refused.status();
+}
+
 TEST_F(ClientServerTest, BlendAndOtherChannelLayout) {
   auto fast = a_->RegisterStyleText(FormatBvh(Walk(2.4)), "fast");
   auto slow = a_->RegisterStyleText(FormatBvh(Walk(1.3)), "slow");

@@ -32,8 +32,9 @@ int Fail(const absl::Status& status) {
 }
 
 struct StylizeArgs {
-  std::vector<std::string> styles, parts;
+  std::vector<std::string> styles, parts, parts_to;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
+  std::string parts_at = "0", parts_over = "1s";
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false;
   ms::cli::RigArgs rig;  // --map, --units, --up: how the server finds the roles of a rig that is not the model's
@@ -56,6 +57,11 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--parts", a->parts,
                   "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
                   "spine-and-head, or joint names, comma-separated); the rest of the body keeps the input's motion");
+  cmd->add_option("--parts-to", a->parts_to,
+                  "new body parts of each style, in order, ramped live from --parts-at over --parts-over "
+                  "(e.g. --parts upper-body --parts-to whole-body); styles without --parts start as whole-body");
+  cmd->add_option("--parts-at", a->parts_at, "start of the --parts-to ramp in input seconds (e.g. 2s)");
+  cmd->add_option("--parts-over", a->parts_over, "duration of the --parts-to ramp (e.g. 1.5s)");
   ms::cli::AddRigOptions(cmd, &a->rig);
 }
 
@@ -81,6 +87,15 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   auto warp = ms::cli::ParseSeconds(a.max_warp);
   if (!warp.ok()) return Fail(warp.status());
   options.max_warp_seconds = *warp;
+  if (!a.parts_to.empty()) {
+    auto at = ms::cli::ParseSeconds(a.parts_at);
+    auto over = ms::cli::ParseSeconds(a.parts_over);
+    if (!at.ok()) return Fail(at.status());
+    if (!over.ok()) return Fail(over.status());
+    options.parts_to = a.parts_to;
+    options.parts_at = *at;
+    options.parts_over = *over;
+  }
   if (!a.transition_to.empty()) {
     auto at = ms::cli::ParseSeconds(a.at);
     auto over = ms::cli::ParseSeconds(a.over);

@@ -335,15 +335,26 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     v1::WeightedStyle* style = config.add_styles();
     style->set_style_id(*id);
     style->set_weight(ref.weight);
-    style->set_parts(ref.parts);
+    style->set_parts(ref.parts.empty() && !options.parts_to.empty() ? "whole-body" : ref.parts);
   }
-  std::string transition_id;
+  std::vector<TimedControl> controls;
   if (!options.transition_to.empty()) {
     auto id = ResolveStyle(options.transition_to);
     if (!id.ok()) return id.status();
-    transition_id = *id;
     ids.push_back(*id);
+    TimedControl& transition = controls.emplace_back();
+    transition.at = options.transition_at;
+    transition.control.set_over_seconds(options.transition_over);
+    transition.control.set_transition_to_style_id(*id);
   }
+  if (!options.parts_to.empty()) {
+    TimedControl& parts = controls.emplace_back();
+    parts.at = options.parts_at;
+    parts.control.set_over_seconds(options.parts_over);
+    for (const std::string& p : options.parts_to) parts.control.mutable_parts()->add_parts(p);
+  }
+  std::stable_sort(controls.begin(), controls.end(),
+                   [](const TimedControl& a, const TimedControl& b) { return a.at < b.at; });
   if (options.strength) {
     config.set_strength(*options.strength);
     config.set_has_strength(true);
@@ -370,7 +381,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
   }
   std::vector<double> values(source->motion.data(), source->motion.data() + source->motion.size());
 
-  auto result = StylizeOnce(config, input, values, source->num_frames(), fps, transition_id, options);
+  auto result = StylizeOnce(config, input, values, source->num_frames(), fps, controls, options);
   bool retried = false;
   // With per-call balancing (round_robin, an L7 proxy) the registration and the retried
   // stream may land on different replicas, so later attempts register on more of them:
@@ -380,7 +391,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     for (int k = 0; k < attempt; ++k) recovered = RecoverNotFound(result.status(), ids) || recovered;
     if (!recovered) break;
     retried = true;
-    result = StylizeOnce(config, input, values, source->num_frames(), fps, transition_id, options);
+    result = StylizeOnce(config, input, values, source->num_frames(), fps, controls, options);
   }
   if (!result.ok()) return result.status();
   result->retried = retried;
@@ -397,7 +408,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
 
 absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& config, const Bvh& layout,
                                                       const std::vector<double>& values, int num_frames,
-                                                      double frame_rate, const std::string& transition_id,
+                                                      double frame_rate, const std::vector<TimedControl>& controls,
                                                       const StylizeClipOptions& options) {
   const int channels = layout.num_channels();
   std::unique_ptr<StylizeStream> stream = OpenStream();
@@ -408,15 +419,14 @@ absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& c
   std::thread writer([&] {
     if (!stream->Start(config)) return;
     const int batch = options.realtime ? 1 : std::max(1, options.frames_per_message);
-    bool transition_sent = transition_id.empty();
+    std::size_t next_control = 0;
     const Clock::time_point start = Clock::now();
     for (int first = 0; first < num_frames; first += batch) {
       const int count = std::min(batch, num_frames - first);
-      if (!transition_sent && (first + count - 1) / frame_rate >= options.transition_at) {
-        // Sent before the batch holding the first frame at or past the transition's start.
-        if (!stream->TransitionTo(transition_id, options.transition_over)) return;
-        transition_sent = true;
-      }
+      // Each control before the batch holding the first frame at or past its time.
+      for (; next_control < controls.size() && (first + count - 1) / frame_rate >= controls[next_control].at;
+           ++next_control)
+        if (!stream->Control(controls[next_control].control)) return;
       if (options.realtime) {
         std::this_thread::sleep_until(start + std::chrono::duration_cast<Clock::duration>(
                                                   std::chrono::duration<double>(first / frame_rate)));

@@ -136,6 +136,14 @@ struct StylizeClipOptions {
   std::string transition_to;
   double transition_at = 0;
   double transition_over = 1;
+  // Optional live change of the styles' body parts (Control.parts: one per style of the
+  // stream, those of `styles` then the transition's) starting at `parts_at` seconds of the
+  // input, ramped over `parts_over` seconds, e.g. from "upper-body" to "whole-body". A live
+  // change needs a stream opened with parts, so with `parts_to` set a style given no parts is
+  // sent as "whole-body".
+  std::vector<std::string> parts_to;
+  double parts_at = 0;
+  double parts_over = 1;
   // Send one frame per message at the input's frame rate (as a game would) instead of as
   // fast as possible in messages of `frames_per_message` frames.
   bool realtime = false;
@@ -208,9 +216,15 @@ class Client {
  private:
   Client(std::shared_ptr<grpc::Channel> channel, ClientOptions options);
   void Prepare(grpc::ClientContext* context) const;
+  // A control and the input time (seconds) from which it applies: sent before the first
+  // message holding a frame at or past that time.
+  struct TimedControl {
+    double at = 0;
+    v1::Control control;
+  };
   absl::StatusOr<StylizeClipResult> StylizeOnce(const v1::StylizeConfig& config, const Bvh& layout,
                                                 const std::vector<double>& values, int num_frames,
-                                                double frame_rate, const std::string& transition_id,
+                                                double frame_rate, const std::vector<TimedControl>& controls,
                                                 const StylizeClipOptions& options);
   absl::StatusOr<v1::StyleInfo> Register(const v1::RegisterStyleRequest& request, const std::string& file);
 
