@@ -575,6 +575,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   options.low_latency = config.low_latency();
   options.clean_up_feet = !config.no_foot_cleanup();
   options.keep_gestures = !config.no_gesture_keeping();
+  options.keep_standing = !config.no_standing_keeping();
   // Bounded before anything is sized by it (a stream on another rig keeps that much past).
   if (!(config.max_warp_seconds() >= 0 && config.max_warp_seconds() <= kMaxWarpSeconds))
     return Invalid(absl::StrCat("max_warp_seconds must be in [0, ", kMaxWarpSeconds, "] (0: the default of 2 s), got ",

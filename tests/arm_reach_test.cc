@@ -106,9 +106,10 @@ struct Gestures : ::testing::Test {
   const Clip walk = testing::ExampleClip("dataset-2_walk_normal_001.bvh");
   const StyleBank active = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_active_001.bvh"));
   const StyleBank elderly = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_elderly_009.bvh"));
-  Clip Stylized(const Clip& source, const StyleBank& bank, bool keep_gestures) const {
+  Clip Stylized(const Clip& source, const StyleBank& bank, bool keep_gestures, bool keep_standing = true) const {
     StylizeOptions options;
     options.keep_gestures = keep_gestures;
+    options.keep_standing = keep_standing;
     return Stylize(model, source, {WeightedStyle(&bank)}, options)->clip;
   }
 };
@@ -127,7 +128,8 @@ TEST_F(Gestures, ARaisedHandSurvivesAWalkingStyle) {
 
 TEST_F(Gestures, AWalkAgainstAWalkingStyleIsHardlyTouched) {
   for (const StyleBank* bank : {&active, &elderly}) {
-    const Clip on = Stylized(walk, *bank, true), off = Stylized(walk, *bank, false);
+    // The gesture term alone (the standing term touches the walk's standing start: standing_test).
+    const Clip on = Stylized(walk, *bank, true, false), off = Stylized(walk, *bank, false, false);
     ASSERT_EQ(on.num_frames, off.num_frames);
     const std::vector<Vec3> a = WorldPositions(on), b = WorldPositions(off);
     double sum = 0, worst = 0;
@@ -165,6 +167,7 @@ TEST_F(Gestures, BanksCarryTheHandsAndOldBankFilesStillLoad) {
   EXPECT_EQ(old->arm_reach.rows(), 0);
   // Without hands to compare with, the converter keeps no gesture against that style.
   StylizeOptions options;
+  options.keep_standing = false;  // the gesture term alone
   const Clip with_old = Stylize(model, bye, {WeightedStyle(&*old)}, options)->clip;
   options.keep_gestures = false;
   const Clip without = Stylize(model, bye, {WeightedStyle(&active)}, options)->clip;

@@ -3,8 +3,8 @@
 A panel in the 3D view's sidebar (N, tab "Motionstyle"): the server's address, a style clip
 (a BVH file, registered on the server when the button is pressed, or the id of a style
 already registered), the strength, whether the result may change timing (elastic), the body
-parts the style applies to (the rest keeps the source's motion) and whether gestures the style
-clip has no counterpart for (a wave, a raised hand) are kept. "Stylize action" samples the active armature's current action at the server's frame rate, streams it
+parts the style applies to (the rest keeps the source's motion) and whether what the style
+clip has no counterpart for is kept: gestures (a wave, a raised hand) and standing still. "Stylize action" samples the active armature's current action at the server's frame rate, streams it
 through the motionstyle Python client, and keys the result into a new action on the same
 armature, which becomes the active one; the original action is not changed (it gets a fake
 user so that it is kept when the file is saved). The server retargets, so any humanoid rig
@@ -123,6 +123,10 @@ class MotionstyleSettings(bpy.types.PropertyGroup):
                                 description="Where the source's hands do something the style clip has no "
                                             "counterpart for (a wave, a raised hand), keep the source's arms; "
                                             "off lets the style take the arms everywhere")
+    keep_standing: BoolProperty(name="Keep standing", default=True,
+                                description="Where the source stands (its feet do not step), keep its pelvis and "
+                                            "legs with the style's stance; off lets a walking style's legs step "
+                                            "on the spot")
 
 
 def _rpc_message(grpc: ModuleType, error: Any, target: str, timeout: float) -> str:
@@ -208,7 +212,8 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
                 wm.progress_begin(0, len(times))
                 result = client.stylize_bvh(clip, style, strength=settings.strength, rigid=not settings.elastic,
                                             parts=None if parts == "whole-body" else [parts],
-                                            keep_gestures=settings.keep_gestures, name=f"action '{action.name}'",
+                                            keep_gestures=settings.keep_gestures,
+                                            keep_standing=settings.keep_standing, name=f"action '{action.name}'",
                                             on_frame=lambda frame: wm.progress_update(min(frame.index, len(times))))
         except grpc.RpcError as error:
             raise StylizeError(_rpc_message(grpc, error, target, timeout)) from error
@@ -227,6 +232,7 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
         styled["motionstyle_elastic"] = settings.elastic
         styled["motionstyle_parts"] = parts
         styled["motionstyle_keep_gestures"] = settings.keep_gestures
+        styled["motionstyle_keep_standing"] = settings.keep_standing
         styled.use_fake_user = True
         action.use_fake_user = True          # still kept when the file is saved without a user
         armature.animation_data.action = styled
@@ -255,6 +261,7 @@ class MOTIONSTYLE_PT_panel(bpy.types.Panel):
         if settings.parts == "CUSTOM":
             layout.prop(settings, "parts_custom", text="")
         layout.prop(settings, "keep_gestures")
+        layout.prop(settings, "keep_standing")
         obj = context.active_object
         action = obj.animation_data.action if obj and obj.type == "ARMATURE" and obj.animation_data else None
         if action is not None:

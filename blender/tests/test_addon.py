@@ -134,9 +134,9 @@ class AddonTest(unittest.TestCase):
             # Rigid references for the parts and the gesture switch (the add-on's settings in setUp).
             cls.reference["lower-body"] = client.stylize_bvh(cls.client.read_bvh(SOURCE), STYLE, rigid=True,
                                                              parts=["lower-body"]).frames
-            for keep in (True, False):
-                cls.reference[("wave", keep)] = client.stylize_bvh(cls.client.read_bvh(WAVE), STYLE, rigid=True,
-                                                                   keep_gestures=keep).frames
+            for gestures, standing in ((True, True), (False, True), (True, False)):
+                cls.reference[("wave", gestures, standing)] = client.stylize_bvh(
+                    cls.client.read_bvh(WAVE), STYLE, rigid=True, keep_gestures=gestures, keep_standing=standing).frames
         print(f"the client's frame counts for {os.path.basename(SOURCE)} ({SOURCE_FRAMES} frames): "
               f"rigid {cls.expected[True]}, elastic {cls.expected[False]}")
 
@@ -159,6 +159,7 @@ class AddonTest(unittest.TestCase):
         self.settings.parts = "whole-body"
         self.settings.parts_custom = ""
         self.settings.keep_gestures = True
+        self.settings.keep_standing = True
 
     def stylize(self, armature):
         """Runs the operator; returns the original action, its snapshot and the new action."""
@@ -347,18 +348,22 @@ class AddonTest(unittest.TestCase):
         self.settings.parts_custom = ""
         self.assertIn("name the body parts", self.error(armature))
 
-    def test_gesture_switch_reaches_the_server(self):
-        apart = self.worst_between(WAVE, self.reference[("wave", True)], self.reference[("wave", False)])
-        print(f"  wave: with and without gesture keeping up to {apart:.1f} cm apart")
-        self.assertGreater(apart, 5.0)   # the switch matters on this clip
-        for keep in (True, False):
+    def test_gesture_and_standing_switches_reach_the_server(self):
+        default = self.reference[("wave", True, True)]
+        for switched in (("wave", False, True), ("wave", True, False)):
+            apart = self.worst_between(WAVE, default, self.reference[switched])
+            print(f"  wave: keep gestures, keep standing {switched[1:]} vs the defaults: up to {apart:.1f} cm apart")
+            self.assertGreater(apart, 5.0)   # each switch matters on this clip
+        for key in (("wave", True, True), ("wave", False, True), ("wave", True, False)):
             clear_scene()
-            self.settings.keep_gestures = keep
+            self.settings.keep_gestures, self.settings.keep_standing = key[1], key[2]
             armature = import_clip(WAVE)
             _, styled = self.stylize(armature)
-            self.assertEqual(bool(styled["motionstyle_keep_gestures"]), keep)
-            worst = self.worst_against(armature, styled, WAVE, self.reference[("wave", keep)])
-            print(f"  wave, keep gestures {keep}: the new action vs the client's output {worst:.4f} cm")
+            self.assertEqual(bool(styled["motionstyle_keep_gestures"]), key[1])
+            self.assertEqual(bool(styled["motionstyle_keep_standing"]), key[2])
+            worst = self.worst_against(armature, styled, WAVE, self.reference[key])
+            print(f"  wave, keep gestures {key[1]}, keep standing {key[2]}: the new action vs the client's "
+                  f"output {worst:.4f} cm")
             self.assertLess(worst, 0.5)
 
     def test_registered_style_id(self):

@@ -36,7 +36,7 @@ struct StylizeArgs {
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::string parts_at = "0", parts_over = "1s";
   std::optional<double> strength;
-  bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false;
+  bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false, no_standing = false;
   ms::cli::RigArgs rig;  // --map, --units, --up: how the server finds the roles of a rig that is not the model's
 };
 
@@ -53,6 +53,9 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_flag("--no-keep-gestures", a->no_gestures,
                 "let the style take the arms everywhere (by default a wave or a raise the style clip has "
                 "nothing like keeps the input's arm and timing)");
+  cmd->add_flag("--no-keep-standing", a->no_standing,
+                "let the style's legs step everywhere (by default where the input stands, its feet not "
+                "stepping, the pelvis and legs keep the input's motion with the style's stance)");
   cmd->add_option("--max-warp", a->max_warp, "cap on accumulated elastic drift, e.g. 2s (0: server default)");
   cmd->add_option("--parts", a->parts,
                   "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
@@ -80,6 +83,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.low_latency = a.low_latency;
   options.clean_up_feet = !a.no_feet;
   options.keep_gestures = !a.no_gestures;
+  options.keep_standing = !a.no_standing;
   options.realtime = a.realtime;
   auto rig = ms::cli::ReadRigOptions(a.rig);
   if (!rig.ok()) return Fail(rig.status());
@@ -87,23 +91,23 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   auto warp = ms::cli::ParseSeconds(a.max_warp);
   if (!warp.ok()) return Fail(warp.status());
   options.max_warp_seconds = *warp;
+  // A live change's start and ramp, both durations ("2s", "1.5s").
+  auto ramp = [](const std::string& at_text, const std::string& over_text, double* at, double* over) {
+    auto parsed_at = ms::cli::ParseSeconds(at_text);
+    if (!parsed_at.ok()) return parsed_at.status();
+    auto parsed_over = ms::cli::ParseSeconds(over_text);
+    if (!parsed_over.ok()) return parsed_over.status();
+    *at = *parsed_at;
+    *over = *parsed_over;
+    return absl::OkStatus();
+  };
   if (!a.parts_to.empty()) {
-    auto at = ms::cli::ParseSeconds(a.parts_at);
-    auto over = ms::cli::ParseSeconds(a.parts_over);
-    if (!at.ok()) return Fail(at.status());
-    if (!over.ok()) return Fail(over.status());
     options.parts_to = a.parts_to;
-    options.parts_at = *at;
-    options.parts_over = *over;
+    if (absl::Status s = ramp(a.parts_at, a.parts_over, &options.parts_at, &options.parts_over); !s.ok()) return Fail(s);
   }
   if (!a.transition_to.empty()) {
-    auto at = ms::cli::ParseSeconds(a.at);
-    auto over = ms::cli::ParseSeconds(a.over);
-    if (!at.ok()) return Fail(at.status());
-    if (!over.ok()) return Fail(over.status());
     options.transition_to = a.transition_to;
-    options.transition_at = *at;
-    options.transition_over = *over;
+    if (absl::Status s = ramp(a.at, a.over, &options.transition_at, &options.transition_over); !s.ok()) return Fail(s);
   }
   auto result = client.StylizeClip(styles, *input, options);
   if (!result.ok()) return Fail(result.status());

@@ -363,6 +363,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
   config.set_low_latency(options.low_latency);
   config.set_no_foot_cleanup(!options.clean_up_feet);
   config.set_no_gesture_keeping(!options.keep_gestures);
+  config.set_no_standing_keeping(!options.keep_standing);
   config.set_max_warp_seconds(options.max_warp_seconds);
   if (!SameChannelLayout(info->skeleton(), input)) *config.mutable_input_skeleton() = SkeletonProtoFromBvh(input);
   *config.mutable_input_rig() = RigOptionsToProto(options.input_rig);

@@ -61,7 +61,7 @@ void AddStylizeCommand(CLI::App& app) {
                 time_map;
     std::vector<std::string> styles, parts;
     std::vector<double> weights;
-    bool rigid = false, no_content = false, no_feet = false, no_gestures = false;
+    bool rigid = false, no_content = false, no_feet = false, no_gestures = false, no_standing = false;
     StylizeOptions options;
     RigArgs rig, style_rig;
   };
@@ -94,6 +94,9 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_flag("--no-keep-gestures", args->no_gestures,
                 "Let the style take the arms everywhere (by default an arm whose hand is far from every hand of "
                 "the style clip, a wave or a raise, keeps the source's motion and timing)");
+  cmd->add_flag("--no-keep-standing", args->no_standing,
+                "Let the style's legs step everywhere (by default where the source stands, its feet not "
+                "stepping, the pelvis and legs keep the source's motion with the style's stance)");
   cmd->add_option("--gesture-near", args->options.gesture_near,
                   "Gesture term: a hand within this many arm lengths of a style clip's hand takes the style")
       ->capture_default_str();
@@ -128,6 +131,7 @@ void AddStylizeCommand(CLI::App& app) {
     options.keep_content = !args->no_content;
     options.clean_up_feet = !args->no_feet;
     options.keep_gestures = !args->no_gestures;
+    options.keep_standing = !args->no_standing;
     options.root = args->root == "stride" ? RootMode::kStyleStride : RootMode::kSourceTime;
     options.strength = ParseCurve(args->strength, "--strength");
 

@@ -17,6 +17,7 @@
 #include "motionstyle/gait.h"
 #include "motionstyle/latent_statistics.h"
 #include "motionstyle/mirror.h"
+#include "motionstyle/model_rig.h"
 #include "motionstyle/motion_codec.h"
 
 namespace motionstyle {
@@ -50,6 +51,16 @@ constexpr double kTurnRateFrom = 0.2, kTurnRateFull = 0.5;
 // The gesture term holds an arm's weight this many frames after its hand came back near the
 // style's hands.
 constexpr long kGestureHold = 15;
+// The standing term: a source frame stands where the feet's lead (gait.h FootLead) moves
+// less than kStandingNear (model units: cm on the bundled skeleton) over the half second
+// before it and the encoder's reach after it, fully, and steps beyond kStandingFar. Real
+// standing gestures move it 0.1-5 cm there, walks 65-140 cm (bench/RESULTS.md).
+constexpr long kStandingBack = 15;
+constexpr double kStandingNear = 10, kStandingFar = 30;
+// A standing source takes the style's stance: the stylised and the source's poses, each
+// through two causal exponential averages of this time constant (a gait cycle's swing is cut
+// to ~5 %), give the posture the style holds; the difference goes onto the source's own.
+constexpr double kStanceSeconds = 0.75;
 
 // Frames indexed from a moving base: older frames are dropped once nothing needs them, so
 // an endless stream holds a bounded window.
@@ -195,6 +206,15 @@ struct StreamStylizer::State {
   std::optional<ArmChains> arms;
   Window<ArmReachRow> reach;
   Window<std::array<float, 2>> gesture_raw, gesture;
+  // The standing term (keep_standing): how much each source frame stands (kStandingNear),
+  // the channels it keeps (the pelvis and the legs), and the rotating rows of the pelvis and
+  // of the spine joint that hangs from it (whose rotation makes up for the pelvis's).
+  Window<float> standing;
+  Eigen::RowVectorXf standing_channels;
+  int standing_pelvis = -1, standing_spine = -1;
+  // The stance (kStanceSeconds): the averages' two stages of the stylised pose and of the
+  // source's, updated with every emitted frame (empty before the first).
+  std::array<Eigen::RowVectorXf, 2> stance_style, stance_source;
   Window<Eigen::RowVectorXf> latent;
   Eigen::RowVectorXf previous_pose;  // exp-maps of the last frame, for continuity
   Eigen::RowVectorXf previous_mirrored_pose;
@@ -748,6 +768,32 @@ std::array<float, 2> GestureAt(const State& s, double f) {
   return {(1 - a) * s.gesture[i][0] + a * s.gesture[i + 1][0], (1 - a) * s.gesture[i][1] + a * s.gesture[i + 1][1]};
 }
 
+// Reads the standing term of the source frames up to `last`, each once and in order, from
+// the frames the foot lead holds (a stream has the encoder's reach ahead of the mixer).
+void ReadStanding(State& s, long last) {
+  if (s.standing_channels.size() == 0) return;
+  const long lead_base = s.frames_in - static_cast<long>(s.foot_lead.size());  // frame of foot_lead[0]
+  for (long f = s.standing.end(); f <= last && f < s.frames_in; ++f) {
+    const long from = std::max(f - kStandingBack, lead_base), to = std::min(f + s.encoder_reach, s.frames_in - 1);
+    double low = s.foot_lead[from - lead_base], high = low;
+    for (long u = from + 1; u <= to; ++u) {
+      low = std::min(low, s.foot_lead[u - lead_base]);
+      high = std::max(high, s.foot_lead[u - lead_base]);
+    }
+    const double x = std::clamp((high - low - kStandingNear) / (kStandingFar - kStandingNear), 0.0, 1.0);
+    s.standing.push_back(static_cast<float>(1 - x * x * (3 - 2 * x)));
+  }
+}
+
+// How much source frame `f` (fractional, within the frames read) stands.
+float StandingAt(const State& s, double f) {
+  if (s.standing.size() == 0) return 0;
+  const long i = std::clamp(static_cast<long>(std::floor(f)), s.standing.begin(), s.standing.end() - 1);
+  if (i + 1 >= s.standing.end()) return s.standing[i];
+  const float a = static_cast<float>(std::clamp(f - i, 0.0, 1.0));
+  return (1 - a) * s.standing[i] + a * s.standing[i + 1];
+}
+
 // The styles' hold on the gait (timing, root height and stride) at `seconds`: `weights`, the
 // blend weights times each style's share of the legs, normalised, and `share`, the largest
 // share of the legs among the styles with a weight (1 without masks; 0: the source's gait),
@@ -789,6 +835,7 @@ void Mix(State& s) {
       continue;
     }
     ReadGestures(s, f);
+    ReadStanding(s, f);
     const double mid = (f - 0.5) / s.fps;
     const Gait gait = GaitAt(s, mid);
     const double a = s.strength.At(mid) * gait.share;
@@ -810,7 +857,9 @@ void Mix(State& s) {
     const double a = s.strength.At(seconds);
     const std::vector<double> w = NormalisedWeights(s, seconds);
     const Gait gait = GaitAt(s, seconds);
-    const double e = a * gait.share;  // the styles' strength on the gait
+    // The styles' strength on the root's height and stride; where the source stands, its own
+    // (its legs are kept, KeepStanding).
+    const double e = a * gait.share * (1 - StandingAt(s, source));
     const Eigen::RowVectorXf slow = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
                                                            : Eigen::RowVectorXf::Zero(width);
     const Eigen::RowVectorXf own = RowAt(s.latent, source);
@@ -944,6 +993,59 @@ void KeepGestures(const State& s, long t, Eigen::RowVectorXf* pose) {
   }
 }
 
+// The standing term on output frame t's pose: the pelvis and the legs toward the source's own
+// by how much the source stands there times the style's share of each channel (the strength;
+// with masks, the decoded share), so a standing source's feet stay planted; the spine's
+// rotation makes up for the pelvis's change, so the chest, the arms and the head stay where
+// the style put them (a gesture's hand too).
+void KeepStanding(State& s, long t, Eigen::RowVectorXf* pose) {
+  if (s.standing_channels.size() == 0) return;
+  const double source = s.mixed_source[t];
+  Eigen::RowVectorXf own = s.model->normalisation.Undo(RowMatrixXf(RowAt(s.pose, source)));
+  // The stance: both averages advance with every frame, standing or not.
+  const float alpha = static_cast<float>(1 - std::exp(-1 / (kStanceSeconds * s.fps)));
+  for (auto [average, input] : {std::pair{&s.stance_style, pose}, std::pair{&s.stance_source, &own}}) {
+    if ((*average)[0].size() == 0) (*average)[0] = (*average)[1] = *input;
+    (*average)[0] += alpha * (*input - (*average)[0]);
+    (*average)[1] += alpha * ((*average)[0] - (*average)[1]);
+  }
+  const float w = StandingAt(s, source);
+  if (!(w > 0)) return;
+  const std::vector<Quat>& reference = s.layout->reference;
+  auto rotation = [&](int i) { return reference[i] * QuatFromExpMap(pose->segment<3>(3 * i).transpose().cast<double>()); };
+  const int pelvis = s.standing_pelvis, spine = s.standing_spine;
+  const Quat chest_side = rotation(pelvis) * rotation(spine);  // the spine in the pelvis's parent
+  own += s.stance_style[1] - s.stance_source[1];
+  const Eigen::RowVectorXf share = s.masked ? s.decoded_share[t]
+                                            : Eigen::RowVectorXf::Constant(pose->size(), static_cast<float>(s.strength.At(source / s.fps)));
+  *pose += (w * s.standing_channels.cwiseProduct(share)).cwiseProduct(own - *pose);
+  const Quat spine_local = reference[spine].conjugate() * rotation(pelvis).conjugate() * chest_side;
+  const Vec3 previous = pose->segment<3>(3 * spine).transpose().cast<double>();
+  pose->segment<3>(3 * spine) = ContinuousExpMap(spine_local.normalized(), previous).transpose().cast<float>();
+}
+
+// The standing term's joints (KeepStanding): none when the model's skeleton has no humanoid
+// rig or its spine does not hang from its pelvis.
+void FindStandingJoints(const Model& model, State* s) {
+  auto rig = ModelRig(model);
+  if (!rig.ok()) return;
+  const FeatureLayout& layout = model.layout;
+  auto row = [&](int joint) {
+    const auto it = std::find(layout.rotating_joints.begin(), layout.rotating_joints.end(), joint);
+    return it == layout.rotating_joints.end() ? -1 : static_cast<int>(it - layout.rotating_joints.begin());
+  };
+  const int pelvis = rig->joint(Role::kPelvis), spine = rig->joint(Role::kSpine);
+  if (pelvis < 0 || spine < 0 || layout.skeleton.parents[spine] != pelvis || row(pelvis) < 0 || row(spine) < 0) return;
+  auto legs = MakeBodyMask(model, "legs");
+  if (!legs.ok()) return;
+  BodyMask channels = *std::move(legs);
+  for (int j = 0; j < layout.skeleton.num_joints(); ++j)  // the legs whole, the thighs' seam too
+    channels.joint_weight[j] = j == pelvis || channels.joint_weight[j] > 0 ? 1.0f : 0.0f;
+  s->standing_channels = ChannelMask(layout, channels);
+  s->standing_pelvis = row(pelvis);
+  s->standing_spine = row(spine);
+}
+
 // Emits every output frame whose smoothing window is decoded.
 void Emit(State& s, std::vector<StreamFrame>* out) {
   const long ready = s.finished ? s.decoded.end() : s.decoded.end() - s.smoothing_reach;
@@ -974,6 +1076,7 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
     }
     const double source = s.mixed_source[t];
     KeepGestures(s, t, &pose);
+    KeepStanding(s, t, &pose);
     const double root_frame = s.options.root == RootMode::kStyleStride ? StrideFrame(s, t) : source;
     StreamFrame frame;
     frame.source_time = source / s.fps;
@@ -1027,6 +1130,7 @@ void Trim(State& s) {
     s.reach.DropBefore(oldest_needed);
     s.gesture.DropBefore(oldest_needed);
     s.gesture_raw.DropBefore(oldest_needed - kGestureHold);
+    s.standing.DropBefore(oldest_needed);
     // The style-stride root reads the path from its cursor on (whole clips only); the
     // source root never reads it, and a stream's path must not grow with the stream.
     s.distance.DropBefore(s.options.root == RootMode::kStyleStride ? std::min(oldest_needed, s.distance_cursor)
@@ -1205,6 +1309,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   s->layers.resize(s->masked ? s->tracks.size() : 1);
   if (options.keep_gestures)
     if (auto arms = FindArmChains(model); arms.ok()) s->arms = *std::move(arms);
+  if (options.keep_standing && s->gait_feet.ok()) FindStandingJoints(model, s.get());
   KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }
@@ -1361,7 +1466,8 @@ std::size_t StreamStylizer::MemoryBytes() const {
   for (const State::Layer& layer : s.layers)
     bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
   bytes += (s.x.size() * 4 + s.distance.size() + s.output_at.size() + s.mixed_source.size() * 5) * sizeof(double);
-  bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>);
+  bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>) +
+           s.standing.size() * sizeof(float);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)

@@ -158,18 +158,21 @@ class Client:
     def stylize_file(self, source: str, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]],
                      out: str, *, weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
                      rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True, keep_gestures: bool = True,
+                     keep_standing: bool = True,
                      frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None,
                      parts: Optional[Sequence[str]] = None) -> StylizeResult:
         """Stylises the BVH file `source` (any humanoid rig, at the model's frame rate) with one
         style or a blend (ids, StyleInfos or BVH files, registered first) and writes `out` with
         the source's hierarchy and channels. `rig` maps the source's roles when needed;
         `clean_up_feet=False` leaves the feet to your own IK (a shorter lookahead);
-        `keep_gestures=False` lets the style take the arms everywhere, waves and raises too; `parts`
+        `keep_gestures=False` lets the style take the arms everywhere, waves and raises too;
+        `keep_standing=False` lets the style's legs step where the source stands; `parts`
         gives each style its body parts ("lower-body", "legs,arms", ...; the proto's
         WeightedStyle.parts), the rest of the body keeping the source's motion."""
         bvh = read_bvh(source)
         result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid, parts=parts,
                                   low_latency=low_latency, clean_up_feet=clean_up_feet, keep_gestures=keep_gestures,
+                                  keep_standing=keep_standing,
                                   frames_per_message=frames_per_message, rig=rig, name=source)
         with open(out, "w", encoding="utf-8") as f:
             f.write(format_bvh(bvh, result.frames, bvh.frame_time))
@@ -178,7 +181,7 @@ class Client:
     def stylize_bvh(self, bvh: Bvh, style: Union[str, pb.StyleInfo, Sequence[Union[str, pb.StyleInfo]]], *,
                     weights: Optional[Sequence[float]] = None, strength: Optional[float] = None,
                     rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True, keep_gestures: bool = True,
-                    frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None, name: str = "the clip",
+                    keep_standing: bool = True, frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None, name: str = "the clip",
                     on_frame: Optional[Callable[[pb.OutputFrame], None]] = None,
                     parts: Optional[Sequence[str]] = None) -> StylizeResult:
         """stylize_file on a clip in memory (read_bvh, parse_bvh, or built by a tool such as the
@@ -193,7 +196,7 @@ class Client:
         if parts is not None and len(parts) != len(styles):
             raise ValueError(f"parts: expected {len(styles)} (one per style), got {len(parts)}")
         config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency, no_foot_cleanup=not clean_up_feet,
-                                  no_gesture_keeping=not keep_gestures)
+                                  no_gesture_keeping=not keep_gestures, no_standing_keeping=not keep_standing)
         for i, s in enumerate(styles):
             config.styles.add(style_id=self._style_id(s), weight=weights[i] if weights else 1.0,
                               parts=parts[i] if parts else "")

@@ -189,6 +189,7 @@ v1::StylizeConfig SomeConfig(FuzzedDataProvider& data, const Fixture& f) {
   config.set_low_latency(data.ConsumeBool());
   config.set_no_foot_cleanup(data.ConsumeBool());
   config.set_no_gesture_keeping(data.ConsumeBool());
+  config.set_no_standing_keeping(data.ConsumeBool());
   if (data.ConsumeBool()) config.set_max_warp_seconds(SomeDouble(data));
   if (data.ConsumeIntegralInRange<int>(0, 3) == 0) config.set_source_statistics_style_id(SomeStyleId(data, f));
   if (data.ConsumeIntegralInRange<int>(0, 2) == 0) {

@@ -130,6 +130,7 @@ struct StylizeClipOptions {
   bool low_latency = false;
   bool clean_up_feet = true;         // false: the server leaves the feet alone (no_foot_cleanup)
   bool keep_gestures = true;         // false: the style takes the arms everywhere (no_gesture_keeping)
+  bool keep_standing = true;         // false: the style's legs step everywhere (no_standing_keeping)
   double max_warp_seconds = 0;       // 0: the server's default
   // Optional transition to another style (id or file) starting at `transition_at` seconds
   // of the input, ramped over `transition_over` seconds.

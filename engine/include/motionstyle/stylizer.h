@@ -75,6 +75,15 @@ struct ConverterOptions {
   bool keep_gestures = true;
   double gesture_near = 0.4;
   double gesture_far = 0.75;
+  // Standing, which a walking style clip has nothing like either: where the source's feet do
+  // not step (their lead along the heading moves less than 10 cm over the half second before
+  // a frame and the encoder's reach after it; fully stepping from 30 cm; walks move it
+  // 65-140 cm), the pelvis and the legs keep the source's motion plus the style's stance (the
+  // difference between the stylised and the source's poses, each through a slow causal
+  // average), with the source's root height; the spine makes up for the pelvis so the chest,
+  // arms and head stay the style's. A standing source's feet stay planted instead of walking
+  // on the spot, and a walk's first and last standing frames too (bench/RESULTS.md).
+  bool keep_standing = true;
   // Gaussian smoothing of the decoded rotations over time (standard deviation in frames),
   // weighted by the strength. The decoder adds jitter; 0 turns it off.
   double smoothing_frames = 1.0;

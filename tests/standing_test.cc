@@ -1,0 +1,83 @@
+// The standing term (ConverterOptions::keep_standing) on the bundled clips: a standing wave
+// against a walking style keeps its feet planted instead of walking on the spot, with the
+// upper body the style's as without the term; a walk is touched only where it stands.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <string>
+
+#include "motionstyle/metrics.h"
+#include "motionstyle/style_bank.h"
+#include "motionstyle/stylizer.h"
+#include "streamed.h"
+#include "test_data.h"
+
+namespace motionstyle {
+namespace {
+
+struct Standing : ::testing::Test {
+  const Model& model = testing::BundledModel();
+  const Clip bye = testing::ExampleClip("dataset-1_bye_active_001.bvh");  // stands while waving
+  const Clip walk = testing::ExampleClip("dataset-2_walk_normal_001.bvh");
+  const StyleBank active = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_active_001.bvh"));
+  const StyleBank elderly = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_elderly_009.bvh"));
+  Clip Stylized(const Clip& source, const StyleBank& bank, bool keep_standing, bool clean_up_feet = true) const {
+    StylizeOptions options;
+    options.keep_standing = keep_standing;
+    options.clean_up_feet = clean_up_feet;
+    return Stylize(model, source, {WeightedStyle(&bank)}, options)->clip;
+  }
+  int Joint(const std::string& name) const {
+    const auto& names = model.layout.skeleton.names;
+    return static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+  }
+  // Largest angle between the two clips' local rotations of `joint` over their common frames.
+  static double LargestChange(const Clip& a, const Clip& b, int joint, int from = 0, int to = -1) {
+    double worst = 0;
+    const int end = to < 0 ? std::min(a.num_frames, b.num_frames) : to;
+    for (int f = from; f < end; ++f) worst = std::max(worst, a.rotation(f, joint).angularDistance(b.rotation(f, joint)));
+    return worst;
+  }
+};
+
+TEST_F(Standing, AStandingSourceKeepsItsFeetPlantedUnderAWalkingStyle) {
+  const double source = FootSkating(model.layout, bye);
+  for (const StyleBank* bank : {&active, &elderly}) {
+    const Clip kept = Stylized(bye, *bank, true), stepping = Stylized(bye, *bank, false);
+    ASSERT_EQ(kept.num_frames, stepping.num_frames);  // the term leaves the timing alone
+    const double with = FootSkating(model.layout, kept), without = FootSkating(model.layout, stepping);
+    std::printf("standing wave: foot skating source %.1f, with the standing term %.1f, without %.1f cm/s\n", source,
+                with, without);
+    EXPECT_LT(with, 5.0);          // real walks skate ~20 cm/s by this measure (bench/RESULTS.md)
+    EXPECT_GT(without, 10 * with);  // without it the style's walking legs step on the spot
+    // The legs changed, and the spine made up for the pelvis: the chest and everything above
+    // it has the same local rotations as without the term.
+    EXPECT_GT(LargestChange(kept, stepping, Joint("UpperLeg_L")), 0.1);
+    for (const char* joint : {"Chest", "Neck", "Head", "UpperArm_L", "LowerArm_R", "Hand_R"})
+      EXPECT_LT(LargestChange(kept, stepping, Joint(joint)), 1e-6) << joint;
+  }
+}
+
+// Without the foot clean-up, whose contacts carry what earlier frames planted (with it the
+// walk's later left steps move by up to 0.1 rad: style_quality judges the whole).
+TEST_F(Standing, AWalkIsTouchedOnlyWhereItStands) {
+  const Clip kept = Stylized(walk, active, true, false), stepping = Stylized(walk, active, false, false);
+  ASSERT_EQ(kept.num_frames, stepping.num_frames);
+  // The clip starts from standing; after its first 2 s it walks.
+  const int first = static_cast<int>(model.layout.frame_rate * 2);
+  for (const char* joint : {"Hips", "UpperLeg_L", "LowerLeg_R", "Foot_L", "Spine"}) {
+    const double change = LargestChange(kept, stepping, Joint(joint), first);
+    std::printf("walk: %s changes by %.2g rad while walking, %.2g in its first 2 s\n", joint, change,
+                LargestChange(kept, stepping, Joint(joint), 0, first));
+    EXPECT_GT(LargestChange(kept, stepping, Joint(joint), 0, first), 0.05) << joint;  // it stood there
+    EXPECT_LT(change, 1e-6) << joint;
+  }
+}
+
+TEST_F(Standing, AStandingStreamIsTheOfflineResult) {
+  testing::ExpectStreamIsOffline(model, bye, {WeightedStyle(&elderly)});
+}
+
+}  // namespace
+}  // namespace motionstyle
