@@ -31,7 +31,9 @@ int ChannelsPerFrame(const Bvh& layout) {
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames) {
   auto decoder = FrameDecoder::Create(layout, frame_rate);
   if (!decoder.ok()) return decoder.status();
-  return decoder->Decode(frames);
+  auto clip = decoder->Decode(frames);
+  if (!clip.ok()) return clip.status();
+  return **clip;
 }
 
 absl::StatusOr<FrameDecoder> FrameDecoder::Create(Bvh layout, double frame_rate) {
@@ -39,40 +41,44 @@ absl::StatusOr<FrameDecoder> FrameDecoder::Create(Bvh layout, double frame_rate)
   layout.motion.setZero(1, ChannelsPerFrame(layout));
   if (auto checked = ClipFromBvh(layout); !checked.ok()) return checked.status();
   Skeleton skeleton = SkeletonFromBvh(layout);
-  return FrameDecoder(std::move(layout), std::move(skeleton));
+  return FrameDecoder(layout, std::move(skeleton), frame_rate);
 }
 
-FrameDecoder::FrameDecoder(Bvh layout, Skeleton skeleton)
-    : bvh_(std::move(layout)), skeleton_(std::move(skeleton)), per_frame_(ChannelsPerFrame(bvh_)) {}
+FrameDecoder::FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate)
+    : plan_(layout), clip_(RestClip(skeleton, 0, frame_rate)) {}
 
-absl::StatusOr<Clip> FrameDecoder::Decode(const v1::Frames& frames) {
-  const int per_frame = per_frame_;
+absl::StatusOr<const Clip*> FrameDecoder::Decode(const v1::Frames& frames) {
+  const int per_frame = plan_.num_channels();
   const long values = frames.values_size();
   const long count = frames.count() > 0 ? frames.count() : (values + per_frame - 1) / per_frame;
   if (values != count * per_frame || values == 0)
     return absl::InvalidArgumentError(absl::StrCat(
-        "frames: expected ", per_frame, " values per frame (", bvh_.joints.size(), " joints, ", per_frame,
+        "frames: expected ", per_frame, " values per frame (", plan_.num_joints(), " joints, ", per_frame,
         " channels), got ", values, " values for ", count, count == 1 ? " frame" : " frames"));
-  bvh_.motion.resize(count, per_frame);
+  const double* data = frames.values().data();
   for (long i = 0; i < values; ++i) {
-    const double v = frames.values(static_cast<int>(i));
-    if (!std::isfinite(v)) {
-      const long column = i % per_frame;
-      long joint = 0;
-      while (column >= bvh_.first_channel(static_cast<int>(joint) + 1)) ++joint;
-      const Channel channel = bvh_.joints[joint].channels[column - bvh_.first_channel(static_cast<int>(joint))];
-      return absl::InvalidArgumentError(absl::StrCat("frames: value ", i, " (frame ", i / per_frame, ", joint '",
-                                                     bvh_.joints[joint].name, "' ", std::string(ChannelName(channel)), ") is ", v,
-                                                     ": values must be finite"));
-    }
-    bvh_.motion(i / per_frame, i % per_frame) = v;
+    if (std::isfinite(data[i])) continue;
+    const long column = i % per_frame;
+    int joint = 0;
+    while (joint + 1 < plan_.num_joints() && column >= plan_.first_channel(joint + 1)) ++joint;
+    return absl::InvalidArgumentError(absl::StrCat(
+        "frames: value ", i, " (frame ", i / per_frame, ", joint '", plan_.joint_name(joint), "' ",
+        std::string(ChannelName(plan_.channel(joint, static_cast<int>(column - plan_.first_channel(joint))))),
+        ") is ", data[i], ": values must be finite"));
   }
-  return ClipFromCheckedBvh(bvh_, skeleton_);
+  const std::size_t J = static_cast<std::size_t>(plan_.num_joints());
+  clip_.num_frames = static_cast<int>(count);
+  clip_.rotations.resize(count * J);
+  clip_.translations.resize(count * J);
+  for (int f = 0; f < clip_.num_frames; ++f)
+    plan_.DecodeFrame(data + static_cast<std::size_t>(f) * per_frame, clip_.skeleton.offsets.data(),
+                      &clip_.rotation(f, 0), &clip_.translation(f, 0));
+  return &clip_;
 }
 
-FrameEncoder::FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate)
-    : clip_(RestClip(skeleton, 0, frame_rate)), layout_(std::move(layout)) {
-  for (const BvhJoint& joint : layout_.joints) {
+FrameEncoder::FrameEncoder(Skeleton skeleton, const Bvh& layout)
+    : plan_(layout), offsets_(std::move(skeleton.offsets)), angles_(offsets_.size(), Vec3::Zero()) {
+  for (const BvhJoint& joint : layout.joints) {
     bool positioned = false;
     for (Channel c : joint.channels) positioned |= !IsRotation(c);
     offset_only_.push_back(!positioned);
@@ -81,36 +87,26 @@ FrameEncoder::FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate)
 
 absl::Status FrameEncoder::Encode(const std::vector<StreamFrame>& frames,
                                   google::protobuf::RepeatedPtrField<v1::OutputFrame>* out) {
-  if (frames.empty()) return absl::OkStatus();
-  const std::size_t J = static_cast<std::size_t>(clip_.num_joints());
-  // Keep only the previous batch's last frame, then append this batch after it.
-  const int keep = have_previous_ ? 1 : 0;
-  if (keep) {
-    const std::size_t last = (static_cast<std::size_t>(clip_.num_frames) - 1) * J;
-    clip_.rotations.erase(clip_.rotations.begin(), clip_.rotations.begin() + last);
-    clip_.translations.erase(clip_.translations.begin(), clip_.translations.begin() + last);
-  }
-  clip_.num_frames = keep;
+  const std::size_t J = offsets_.size();
+  const int per_frame = plan_.num_channels();
+  const int before = out->size();
   for (const StreamFrame& frame : frames) {
     if (frame.rotations.size() != J || frame.translations.size() != J)
       return absl::InternalError("stylised frame has the wrong joint count");
-    clip_.rotations.insert(clip_.rotations.end(), frame.rotations.begin(), frame.rotations.end());
-    const std::size_t first = clip_.translations.size();
-    clip_.translations.insert(clip_.translations.end(), frame.translations.begin(), frame.translations.end());
+    translations_.assign(frame.translations.begin(), frame.translations.end());
     for (std::size_t j = 0; j < J; ++j)
-      if (offset_only_[j]) clip_.translations[first + j] = clip_.skeleton.offsets[j];
-    ++clip_.num_frames;
-  }
-  auto bvh = BvhFromClip(clip_, layout_);
-  if (!bvh.ok()) return bvh.status();
-  have_previous_ = true;
-  const int per_frame = bvh->num_channels();
-  for (std::size_t i = 0; i < frames.size(); ++i) {
+      if (offset_only_[j]) translations_[j] = offsets_[j];
     v1::OutputFrame* f = out->Add();
+    f->mutable_values()->Resize(per_frame, 0.0);
+    if (absl::Status status = plan_.EncodeFrame(frame.rotations.data(), translations_.data(), offsets_.data(),
+                                                static_cast<int>(next_index_), next_index_ > 0, angles_.data(),
+                                                f->mutable_values()->mutable_data());
+        !status.ok()) {
+      out->DeleteSubrange(before, out->size() - before);  // none of this batch (the stream ends)
+      return status;
+    }
     f->set_index(next_index_++);
-    f->set_source_time(frames[i].source_time);
-    const double* row = bvh->motion.row(static_cast<Eigen::Index>(i) + keep).data();
-    f->mutable_values()->Add(row, row + per_frame);
+    f->set_source_time(frame.source_time);
   }
   return absl::OkStatus();
 }

@@ -44,28 +44,27 @@ int ChannelsPerFrame(const Bvh& layout);
 // ClipFromBvh refuses.
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames);
 
-// ClipFromFrames for one stream's messages: the layout is copied and checked once, not per
-// message.
+// ClipFromFrames for one stream's messages: the layout is copied and checked once, and each
+// message is decoded into the same clip (ChannelPlan: no allocation once it has grown).
 class FrameDecoder {
  public:
   // INVALID_ARGUMENT for a layout ClipFromBvh refuses.
   static absl::StatusOr<FrameDecoder> Create(Bvh layout, double frame_rate);
-  absl::StatusOr<Clip> Decode(const v1::Frames& frames);
+  // The message's frames, valid until the next call.
+  absl::StatusOr<const Clip*> Decode(const v1::Frames& frames);
 
  private:
-  FrameDecoder(Bvh layout, Skeleton skeleton);
-  Bvh bvh_;  // the layout; its motion holds the message being decoded
-  Skeleton skeleton_;
-  int per_frame_;
+  FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate);
+  ChannelPlan plan_;
+  Clip clip_;
 };
 
-// Converts stylised frames to channel values in a stream's layout. Keeps the last frame it
-// converted so that Euler angles stay continuous from one batch to the next (BvhFromClip is
-// continuous within one call only).
+// Converts stylised frames to channel values in a stream's layout, each frame's Euler angles
+// continuous with the previous frame's over the whole stream.
 class FrameEncoder {
  public:
   // `skeleton` is the stream's (its offsets go into the output), `layout` its channels.
-  FrameEncoder(Skeleton skeleton, Bvh layout, double frame_rate);
+  FrameEncoder(Skeleton skeleton, const Bvh& layout);
 
   // Appends one v1::OutputFrame per frame to `out`, numbered from the count converted so
   // far. Errors (naming the joint) when the layout cannot hold a frame's motion.
@@ -75,12 +74,13 @@ class FrameEncoder {
   long frames_encoded() const { return next_index_; }
 
  private:
-  Clip clip_;                      // scratch: the previous frame, then this batch
-  Bvh layout_;
+  ChannelPlan plan_;
+  std::vector<Vec3> offsets_;
   // Per joint: the layout has no position channel for it, so its translation is the offset
   // (the stylizer may keep the model's offsets where the client's skeleton has others).
   std::vector<bool> offset_only_;
-  bool have_previous_ = false;
+  std::vector<Vec3> translations_;  // scratch: a frame's translations with those offsets
+  std::vector<Vec3> angles_;        // the last frame's Euler angles, per joint
   long next_index_ = 0;
 };
 

@@ -622,7 +622,7 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate);
   if (!decoder.ok()) return FromAbsl(decoder.status());
   stream->decoder = std::make_unique<FrameDecoder>(*std::move(decoder));
-  stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout, stream->frame_rate);
+  stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout);
   return Status::OK;
 }
 
@@ -631,24 +631,25 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   if (frames.count() > options_.max_frames_per_message)
     return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", frames.count(), " frames, at most ",
                                                              options_.max_frames_per_message));
-  auto clip = stream->decoder->Decode(frames);
-  if (!clip.ok()) return FromAbsl(clip.status());
-  if (clip->num_frames > options_.max_frames_per_message)
-    return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", clip->num_frames,
+  auto decoded = stream->decoder->Decode(frames);
+  if (!decoded.ok()) return FromAbsl(decoded.status());
+  const Clip& clip = **decoded;
+  if (clip.num_frames > options_.max_frames_per_message)
+    return Status(StatusCode::RESOURCE_EXHAUSTED, absl::StrCat("a message carries ", clip.num_frames,
                                                              " frames, at most ", options_.max_frames_per_message));
-  if (options_.max_stream_frames > 0 && stream->arrivals.count() + clip->num_frames > options_.max_stream_frames)
+  if (options_.max_stream_frames > 0 && stream->arrivals.count() + clip.num_frames > options_.max_stream_frames)
     return Status(StatusCode::RESOURCE_EXHAUSTED,
                   absl::StrCat("the stream is past its limit of ", options_.max_stream_frames, " frames"));
   std::vector<StreamFrame> out;
   if (stream->rig) {
-    auto on_model = stream->rig->In(*clip);
+    auto on_model = stream->rig->In(clip);
     if (!on_model.ok()) return Invalid(absl::StrCat("input skeleton: ", on_model.status().message()));
     if (absl::Status pushed = stream->stylizer->Push(*on_model, &out); !pushed.ok()) return FromAbsl(pushed);
     stream->rig->Out(&out);
-  } else if (absl::Status pushed = stream->stylizer->Push(*clip, &out); !pushed.ok()) {
+  } else if (absl::Status pushed = stream->stylizer->Push(clip, &out); !pushed.ok()) {
     return FromAbsl(pushed);
   }
-  stream->arrivals.Add(clip->num_frames, arrival);
+  stream->arrivals.Add(clip.num_frames, arrival);
   const int before = response->frames_size();
   if (absl::Status encoded = stream->encoder->Encode(out, response->mutable_frames()); !encoded.ok())
     return FromAbsl(encoded);

@@ -501,6 +501,42 @@ TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
   }
 }
 
+// The wire encoder keeps each joint's Euler angles continuous from one message to the next:
+// the root turning 10 degrees a frame, one frame per message, for 400 degrees, comes out as
+// steps of 10 degrees (past 180, no jump back), and decodes to the rotations sent.
+TEST(FrameEncoderTest, EulerAnglesStayContinuousAcrossMessages) {
+  const Bvh& layout = Layout();
+  const Skeleton skeleton = SkeletonFromBvh(layout);
+  server::FrameEncoder encoder(skeleton, layout);
+  google::protobuf::RepeatedPtrField<v1::OutputFrame> out;
+  const int J = skeleton.num_joints(), turning = 1;  // the first joint with rotation channels
+  ASSERT_FALSE(layout.joints[turning].channels.empty());
+  for (int f = 0; f < 40; ++f) {
+    StreamFrame frame;
+    frame.rotations.assign(J, Quat::Identity());
+    frame.translations = skeleton.offsets;
+    frame.rotations[turning] = Quat(Eigen::AngleAxisd(f * 10 * M_PI / 180, Vec3::UnitY()));
+    ASSERT_TRUE(encoder.Encode({frame}, &out).ok());
+  }
+  ASSERT_EQ(out.size(), 40);
+  int y = -1;  // the turning joint's Yrotation column
+  for (std::size_t c = 0; c < layout.joints[turning].channels.size(); ++c)
+    if (layout.joints[turning].channels[c] == Channel::kYrotation) y = layout.first_channel(turning) + static_cast<int>(c);
+  ASSERT_GE(y, 0);
+  for (int f = 1; f < 40; ++f) {
+    EXPECT_EQ(out[f].index(), f);
+    EXPECT_NEAR(out[f].values(y) - out[f - 1].values(y), 10, 1e-6) << "frame " << f;
+  }
+  EXPECT_NEAR(out[39].values(y), 390, 1e-6);
+  v1::Frames wire;
+  wire.set_count(40);
+  for (const v1::OutputFrame& frame : out)
+    for (double v : frame.values()) wire.add_values(v);
+  const Clip back = *server::ClipFromFrames(layout, TheModel().layout.frame_rate, wire);
+  for (int f = 0; f < 40; ++f)
+    EXPECT_LT(back.rotation(f, turning).angularDistance(Quat(Eigen::AngleAxisd(f * 10 * M_PI / 180, Vec3::UnitY()))), 1e-9);
+}
+
 TEST(ServerLimitsTest, TooManyFramesInOneMessageIsResourceExhausted) {
   server::ServerConfig config;
   config.service.max_frames_per_message = 8;

@@ -220,62 +220,6 @@ absl::Status CheckRotationChannels(const BvhJoint& joint) {
 
 double RotationAngle(const Quat& q) { return 2 * std::atan2(q.vec().norm(), std::abs(q.w())); }
 
-// The layout has no channel for some of joint j's motion: refuse if the clip moves it there.
-absl::Status CheckNothingDropped(const Clip& clip, int j, const BvhJoint& joint) {
-  bool has_rotation = false;
-  bool has_position[3] = {false, false, false};
-  for (Channel channel : joint.channels) {
-    if (IsRotation(channel)) {
-      has_rotation = true;
-    } else {
-      has_position[Axis(channel)] = true;
-    }
-  }
-  const Vec3& offset = clip.skeleton.offsets[j];
-  for (int f = 0; f < clip.num_frames; ++f) {
-    if (!has_rotation && RotationAngle(clip.rotation(f, j)) > kDropTolerance) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "BvhFromClip: joint '", joint.name, "' has no rotation channels in the layout but ",
-          "rotates by ", RotationAngle(clip.rotation(f, j)) / kRadiansPerDegree,
-          " degrees in frame ", f));
-    }
-    for (int axis = 0; axis < 3; ++axis) {
-      const double moved = std::abs(clip.translation(f, j)[axis] - offset[axis]);
-      if (!has_position[axis] && moved > kDropTolerance * std::max(1.0, std::abs(offset[axis]))) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "BvhFromClip: joint '", joint.name, "' has no ", AxisLetter(axis),
-            "position channel in the layout but moves ", moved, " from its offset in frame ",
-            f));
-      }
-    }
-  }
-  return absl::OkStatus();
-}
-
-// Writes joint j's channels for every frame; Euler angles follow the previous frame's so that
-// each curve stays continuous instead of jumping by 360 degrees or flipping solution.
-void WriteJointChannels(const Clip& clip, int j, const BvhJoint& joint, int first_channel,
-                        MotionMatrix* motion) {
-  const std::vector<int> axes = RotationAxes(joint);
-  EulerOrder order = {0, 1, 2};
-  if (!axes.empty()) order = {axes[0], axes[1], axes[2]};
-  Vec3 angles = Vec3::Zero();
-  for (int f = 0; f < clip.num_frames; ++f) {
-    if (!axes.empty()) {
-      angles = f == 0 ? EulerFromQuat(clip.rotation(f, j), order)
-                      : EulerFromQuat(clip.rotation(f, j), order, angles);
-    }
-    int rotation_index = 0;
-    for (int c = 0; c < static_cast<int>(joint.channels.size()); ++c) {
-      const Channel channel = joint.channels[c];
-      const double value = IsRotation(channel)
-                               ? angles[rotation_index++] / kRadiansPerDegree
-                               : clip.translation(f, j)[Axis(channel)];
-      (*motion)(f, first_channel + c) = value;
-    }
-  }
-}
-
 }  // namespace
 
 Clip SubClip(const Clip& clip, int from, int to) {
@@ -312,25 +256,75 @@ absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh) {
 
 Clip ClipFromCheckedBvh(const Bvh& bvh, const Skeleton& skeleton) {
   Clip clip = RestClip(skeleton, bvh.num_frames(), 1 / bvh.frame_time);
-  const std::vector<int> first = FirstChannels(bvh);
-  for (int f = 0; f < clip.num_frames; ++f) {
-    for (int j = 0; j < clip.num_joints(); ++j) {
-      const BvhJoint& joint = bvh.joints[j];
-      Quat rotation = Quat::Identity();
-      Vec3& translation = clip.translation(f, j);  // starts as the offset
-      for (int c = 0; c < static_cast<int>(joint.channels.size()); ++c) {
-        const Channel channel = joint.channels[c];
-        const double value = bvh.motion(f, first[j] + c);
-        if (IsRotation(channel)) {
-          rotation *= Quat(Eigen::AngleAxisd(value * kRadiansPerDegree, Vec3::Unit(Axis(channel))));
-        } else {
-          translation[Axis(channel)] = value;
-        }
+  const ChannelPlan plan(bvh);
+  for (int f = 0; f < clip.num_frames; ++f)
+    plan.DecodeFrame(bvh.motion.row(f).data(), skeleton.offsets.data(), &clip.rotation(f, 0), &clip.translation(f, 0));
+  return clip;
+}
+
+ChannelPlan::ChannelPlan(const Bvh& layout) {
+  for (const BvhJoint& joint : layout.joints) {
+    Joint& j = joints_.emplace_back();
+    j.name = joint.name;
+    j.channels = joint.channels;
+    j.first = channels_;
+    channels_ += static_cast<int>(joint.channels.size());
+    const std::vector<int> axes = RotationAxes(joint);
+    j.rotates = !axes.empty();
+    if (axes.size() == 3) j.order = {axes[0], axes[1], axes[2]};
+    for (Channel c : joint.channels)
+      if (!IsRotation(c)) j.positioned[Axis(c)] = true;
+  }
+}
+
+void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const {
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    const Joint& joint = joints_[j];
+    Quat rotation = Quat::Identity();
+    Vec3 translation = offsets[j];
+    for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+      const Channel channel = joint.channels[c];
+      const double value = values[joint.first + c];
+      if (IsRotation(channel)) {
+        rotation *= Quat(Eigen::AngleAxisd(value * kRadiansPerDegree, Vec3::Unit(Axis(channel))));
+      } else {
+        translation[Axis(channel)] = value;
       }
-      clip.rotation(f, j) = rotation.normalized();
+    }
+    rotations[j] = rotation.normalized();
+    translations[j] = translation;
+  }
+}
+
+absl::Status ChannelPlan::EncodeFrame(const Quat* rotations, const Vec3* translations, const Vec3* offsets, int frame,
+                                      bool continuous, Vec3* angles, double* values) const {
+  for (std::size_t j = 0; j < joints_.size(); ++j) {
+    const Joint& joint = joints_[j];
+    // The layout has no channel for some of the joint's motion: refuse if the frame moves it there.
+    if (!joint.rotates && RotationAngle(rotations[j]) > kDropTolerance) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "BvhFromClip: joint '", joint.name, "' has no rotation channels in the layout but ",
+          "rotates by ", RotationAngle(rotations[j]) / kRadiansPerDegree, " degrees in frame ", frame));
+    }
+    for (int axis = 0; axis < 3; ++axis) {
+      const double moved = std::abs(translations[j][axis] - offsets[j][axis]);
+      if (!joint.positioned[axis] && moved > kDropTolerance * std::max(1.0, std::abs(offsets[j][axis]))) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "BvhFromClip: joint '", joint.name, "' has no ", AxisLetter(axis),
+            "position channel in the layout but moves ", moved, " from its offset in frame ", frame));
+      }
+    }
+    // Euler angles follow the previous frame's, so each curve stays continuous.
+    if (joint.rotates)
+      angles[j] = continuous ? EulerFromQuat(rotations[j], joint.order, angles[j]) : EulerFromQuat(rotations[j], joint.order);
+    int rotation_index = 0;
+    for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+      const Channel channel = joint.channels[c];
+      values[joint.first + c] = IsRotation(channel) ? angles[j][rotation_index++] / kRadiansPerDegree
+                                                    : translations[j][Axis(channel)];
     }
   }
-  return clip;
+  return absl::OkStatus();
 }
 
 absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout) {
@@ -342,7 +336,6 @@ absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout) {
     if (absl::Status status = CheckPositionChannels(joint, "BvhFromClip"); !status.ok()) {
       return status;
     }
-    if (absl::Status status = CheckNothingDropped(clip, j, joint); !status.ok()) return status;
   }
 
   Bvh bvh;
@@ -354,10 +347,13 @@ absl::StatusOr<Bvh> BvhFromClip(const Clip& clip, const Bvh& layout) {
     joint.end_site_offset = joint.has_end_site ? clip.skeleton.end_sites[j] : Vec3::Zero();
     bvh.joints.push_back(joint);
   }
-  const std::vector<int> first = FirstChannels(bvh);
-  bvh.motion.resize(clip.num_frames, TotalChannels(bvh));
-  for (int j = 0; j < clip.num_joints(); ++j) {
-    WriteJointChannels(clip, j, bvh.joints[j], first[j], &bvh.motion);
+  const ChannelPlan plan(bvh);
+  bvh.motion.resize(clip.num_frames, plan.num_channels());
+  std::vector<Vec3> angles(clip.num_joints(), Vec3::Zero());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const absl::Status status = plan.EncodeFrame(&clip.rotation(f, 0), &clip.translation(f, 0), clip.skeleton.offsets.data(),
+                                                 f, f > 0, angles.data(), bvh.motion.row(f).data());
+    if (!status.ok()) return status;
   }
   return bvh;
 }

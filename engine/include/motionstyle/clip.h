@@ -5,7 +5,9 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -60,6 +62,48 @@ absl::StatusOr<Clip> ClipFromBvh(const Bvh& bvh);
 // (a stream's frames in a layout checked when it opened): `skeleton` is SkeletonFromBvh(bvh),
 // the motion has TotalChannels columns of finite values and the frame time is positive.
 Clip ClipFromCheckedBvh(const Bvh& bvh, const Skeleton& skeleton);
+
+// One BVH hierarchy's channels read once, for converting frames in it one at a time (a
+// stream's messages): what ClipFromCheckedBvh and BvhFromClip do for each frame, with no
+// allocation. The layout's joints and channels are copied; its motion is not read.
+class ChannelPlan {
+ public:
+  explicit ChannelPlan(const Bvh& layout);
+
+  int num_joints() const { return static_cast<int>(joints_.size()); }
+  int num_channels() const { return channels_; }
+  // For messages about a value: the joint's name, its first value among a frame's, and its
+  // channel `c` (0 <= c < its channel count).
+  const std::string& joint_name(int joint) const { return joints_[joint].name; }
+  int first_channel(int joint) const { return joints_[joint].first; }
+  Channel channel(int joint, int c) const { return joints_[joint].channels[c]; }
+
+  // One frame from its num_channels() finite values, as ClipFromBvh reads it: each joint's
+  // rotation is the product of its rotation channels in file order, its translation its
+  // position channels where it has them and `offsets` (num_joints()) otherwise.
+  void DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const;
+
+  // One frame's num_channels() values, as BvhFromClip writes them; the layout must pass
+  // BvhFromClip's checks (rotation channels none or three distinct axes, at most one position
+  // channel per axis). `angles` (num_joints()) are the previous frame's Euler angles, which the
+  // new ones stay continuous with when `continuous` (no 360-degree jumps, no flipped
+  // solution), and are updated. INVALID_ARGUMENT, naming the joint and `frame`, for motion the
+  // layout has no channel for (BvhFromClip's rule; translations compared with `offsets`).
+  absl::Status EncodeFrame(const Quat* rotations, const Vec3* translations, const Vec3* offsets, int frame,
+                           bool continuous, Vec3* angles, double* values) const;
+
+ private:
+  struct Joint {
+    std::string name;
+    std::vector<Channel> channels;
+    int first = 0;                 // its first value among the frame's
+    bool rotates = false;          // has rotation channels
+    EulerOrder order = {0, 1, 2};  // their axes when it does
+    std::array<bool, 3> positioned = {false, false, false};
+  };
+  std::vector<Joint> joints_;
+  int channels_ = 0;
+};
 
 // BVH of `clip` with the channel layout of `layout` (same joint names and parents, in the same
 // order): Euler angles are decomposed in each joint's channel order, continuous over time;
