@@ -63,7 +63,9 @@ class FrameDecoder {
 // continuous with the previous frame's over the whole stream.
 class FrameEncoder {
  public:
-  // `skeleton` is the stream's (its offsets go into the output), `layout` its channels.
+  // `skeleton` is the stream's (its offsets go into the output), `layout` its channels, as
+  // LayoutFromProto checked them (each channel at most once, rotations on all three axes or
+  // none: what ChannelPlan::EncodeFrame needs).
   FrameEncoder(Skeleton skeleton, const Bvh& layout);
 
   // Appends one v1::OutputFrame per frame to `out`, numbered from the count converted so

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "example_styles.h"
 #include "motionstyle/features.h"
 #include "motionstyle/rotation.h"
 #include "motionstyle/style_bank.h"
@@ -100,17 +101,12 @@ TEST(ArmReach, AMovedArmKeepsTheSourcesOrientationOverAnotherSpine) {
   }
 }
 
-struct Gestures : ::testing::Test {
-  const Model& model = testing::BundledModel();
-  const Clip bye = testing::ExampleClip("dataset-1_bye_active_001.bvh");
-  const Clip walk = testing::ExampleClip("dataset-2_walk_normal_001.bvh");
-  const StyleBank active = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_active_001.bvh"));
-  const StyleBank elderly = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_elderly_009.bvh"));
+struct Gestures : testing::ExampleStyles {
   Clip Stylized(const Clip& source, const StyleBank& bank, bool keep_gestures, bool keep_standing = true) const {
     StylizeOptions options;
     options.keep_gestures = keep_gestures;
     options.keep_standing = keep_standing;
-    return Stylize(model, source, {WeightedStyle(&bank)}, options)->clip;
+    return StylizedWith(source, bank, options);
   }
 };
 

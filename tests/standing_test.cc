@@ -7,26 +7,19 @@
 #include <cstdio>
 #include <string>
 
+#include "example_styles.h"
 #include "motionstyle/metrics.h"
-#include "motionstyle/style_bank.h"
-#include "motionstyle/stylizer.h"
 #include "streamed.h"
-#include "test_data.h"
 
 namespace motionstyle {
 namespace {
 
-struct Standing : ::testing::Test {
-  const Model& model = testing::BundledModel();
-  const Clip bye = testing::ExampleClip("dataset-1_bye_active_001.bvh");  // stands while waving
-  const Clip walk = testing::ExampleClip("dataset-2_walk_normal_001.bvh");
-  const StyleBank active = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_active_001.bvh"));
-  const StyleBank elderly = *BuildStyleBank(model, testing::ExampleClip("dataset-2_walk_elderly_009.bvh"));
+struct Standing : testing::ExampleStyles {
   Clip Stylized(const Clip& source, const StyleBank& bank, bool keep_standing, bool clean_up_feet = true) const {
     StylizeOptions options;
     options.keep_standing = keep_standing;
     options.clean_up_feet = clean_up_feet;
-    return Stylize(model, source, {WeightedStyle(&bank)}, options)->clip;
+    return StylizedWith(source, bank, options);
   }
   int Joint(const std::string& name) const {
     const auto& names = model.layout.skeleton.names;
