@@ -4,7 +4,8 @@ A panel in the 3D view's sidebar (N, tab "Motionstyle"): the server's address, a
 (a BVH file, registered on the server when the button is pressed, or the id of a style
 already registered), the strength, whether the result may change timing (elastic), the body
 parts the style applies to (the rest keeps the source's motion) and whether what the style
-clip has no counterpart for is kept: gestures (a wave, a raised hand) and standing still. "Stylize action" samples the active armature's current action at the server's frame rate, streams it
+clip has no counterpart for is kept: gestures (a wave, a raised hand) and standing still.
+"Stylize action" samples the active armature's current action at the server's frame rate, streams it
 through the motionstyle Python client, and keys the result into a new action on the same
 armature, which becomes the active one; the original action is not changed (it gets a fake
 user so that it is kept when the file is saved). The server retargets, so any humanoid rig
