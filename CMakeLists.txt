@@ -59,6 +59,10 @@ if(MOTIONSTYLE_TCMALLOC AND NOT (MOTIONSTYLE_SANITIZE OR MOTIONSTYLE_TSAN OR MOT
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+# SLEEF: the standard vectorised elementary functions (PyTorch's and Arm's libraries use it);
+# the engine takes the three atan2 of an Euler decomposition in vector lanes (rotation.cc).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)
 find_package(OpenMP REQUIRED)
 find_package(absl REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)

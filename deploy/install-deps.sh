@@ -11,6 +11,7 @@ set -euo pipefail
 build_packages=(
   build-essential cmake pkg-config git openssl
   libeigen3-dev            # linear algebra for the engine
+  libsleef-dev             # vectorised atan2 for Euler angles (CMakeLists.txt says why)
   nlohmann-json3-dev       # JSON header of the model file (safetensors layout)
   libcli11-dev             # command lines with --help
   libgtest-dev libgmock-dev  # unit tests (GoogleTest and its matchers)
@@ -28,7 +29,7 @@ test_packages=(
 )
 runtime_packages=(
   libgomp1 libgrpc++1.51 libprotobuf32 libspdlog1.10 libabsl20220623
-  libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libtcmalloc-minimal4
+  libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 libtcmalloc-minimal4 libsleef3
 )
 
 case "${1:-}" in

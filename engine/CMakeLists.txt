@@ -5,7 +5,7 @@ add_library(motionstyle_engine STATIC ${engine_sources})
 target_include_directories(motionstyle_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(motionstyle_engine
   PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings OpenMP::OpenMP_CXX
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json PkgConfig::SLEEF)
 target_compile_definitions(motionstyle_engine PRIVATE
   MOTIONSTYLE_DEFAULT_MODEL="${MOTIONSTYLE_DEFAULT_MODEL}"
   MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR="${MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR}")

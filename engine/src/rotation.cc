@@ -1,7 +1,13 @@
 #include "motionstyle/rotation.h"
 
 #include <cassert>
+#include <array>
 #include <cmath>
+
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#include <sleef.h>
+#endif
 
 namespace motionstyle {
 namespace {
@@ -32,7 +38,24 @@ double Parity(const EulerOrder& order) { return (order[1] - order[0] + 3) % 3 ==
 
 // `angle` plus the multiple of 2 pi that brings it closest to `target`.
 double WrapNear(double angle, double target) {
-  return angle + kTwoPi * std::round((target - angle) / kTwoPi);
+  // Within pi the multiple is 0: the common case (a frame's angles move little), without
+  // round's library call.
+  const double gap = target - angle;
+  return std::abs(gap) < kPi ? angle : angle + kTwoPi * std::round(gap / kTwoPi);
+}
+
+// atan2(y[n], x[n]) for the three pairs at once. On x86-64, SLEEF's vectorised atan2 (1.0 ULP,
+// as glibc's; one call of two lanes costs what one glibc atan2 does, so the three take two
+// calls instead of three and a half; bench/RESULTS.md, "Capacity"); elsewhere the C library's.
+std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<double, 3>& x) {
+  std::array<double, 3> out;
+#if defined(__SSE2__)
+  _mm_storeu_pd(out.data(), Sleef_atan2d2_u10(_mm_set_pd(y[1], y[0]), _mm_set_pd(x[1], x[0])));
+  out[2] = _mm_cvtsd_f64(Sleef_atan2d2_u10(_mm_set_sd(y[2]), _mm_set_sd(x[2])));
+#else
+  for (int n = 0; n < 3; ++n) out[n] = std::atan2(y[n], x[n]);
+#endif
+  return out;
 }
 
 // The canonical decomposition: outer angles in [-pi, pi], middle angle in [-pi/2, pi/2].
@@ -45,16 +68,17 @@ Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order, double* cos_middle =
   const double s = Parity(order);
   const Eigen::Matrix3d m = q.normalized().toRotationMatrix();
   const double y = -s * m(j, k), x = m(k, k);
-  const double first = std::atan2(y, x);
-  const double middle_cos = std::hypot(m(i, i), m(i, j));
-  const double middle = std::atan2(s * m(i, k), middle_cos);
+  // The entries of a rotation matrix are within [-1, 1], so the plain square roots cannot
+  // overflow or underflow where hypot would have to guard against it.
+  const double middle_cos = std::sqrt(m(i, i) * m(i, i) + m(i, j) * m(i, j));
   if (cos_middle) *cos_middle = middle_cos;
   // Row j of Ri(-first) m, with first's sine and cosine read off y and x (no trigonometry):
   // Ri(-first) has cos(first) at (j, j) and (k, k), s sin(first) at (j, k).
-  const double r = std::hypot(x, y), c1 = r > 0 ? x / r : 1.0, s1 = r > 0 ? y / r : 0.0;
+  const double r = std::sqrt(x * x + y * y), c1 = r > 0 ? x / r : 1.0, s1 = r > 0 ? y / r : 0.0;
   const double rest_ji = c1 * m(j, i) + s * s1 * m(k, i), rest_jj = c1 * m(j, j) + s * s1 * m(k, j);
-  const double last = std::atan2(s * rest_ji, rest_jj);
-  return Vec3(first, middle, last);
+  // The three angles: first, middle and last.
+  const std::array<double, 3> angles = Atan2Of3({y, s * m(i, k), s * rest_ji}, {x, middle_cos, rest_jj});
+  return Vec3(angles[0], angles[1], angles[2]);
 }
 
 // At gimbal lock only first - sign * last is determined (sign = -parity * sin(middle)); this
