@@ -60,21 +60,27 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
   }
 
   const int r = static_cast<int>(layout.rotating_joints.size());
-  for (int i = 0; i < r; ++i) {
+  const bool continues = previous_pose.size() != 0;
+  std::vector<Quat> relative(frames);
+  std::vector<Vec3> exp_maps(frames);
+  for (int i = 0; i < r && frames > 0; ++i) {
     const int j = layout.rotating_joints[i];
     const Quat from_reference = layout.reference[i].conjugate();
-    const bool continues = previous_pose.size() != 0;
-    Vec3 previous = continues ? previous_pose.segment<3>(3 * i).transpose().cast<double>().eval() : Vec3::Zero();
     for (int f = 0; f < frames; ++f) {
       Quat q = folded.rotation(f, j);
       if (j == t) q = QuatFromAxisAngle(kUp, -heading[f]) * q;
-      const Quat relative = from_reference * q;  // both exp-maps normalise it
-      // The first frame takes the principal branch: relative to the reference it is small,
-      // so every clip starts on the same branch; later frames stay continuous.
-      const Vec3 v = f == 0 && !continues ? ExpMapFromQuat(relative) : ContinuousExpMap(relative, previous);
-      out.pose.block<1, 3>(f, 3 * i) = v.cast<float>().transpose();
-      previous = v;
+      relative[f] = from_reference * q;  // both exp-maps normalise it
     }
+    // The first frame takes the principal branch: relative to the reference it is small,
+    // so every clip starts on the same branch; later frames stay continuous.
+    if (continues) {
+      ContinuousExpMaps(relative.data(), frames, previous_pose.segment<3>(3 * i).transpose().cast<double>(),
+                        exp_maps.data());
+    } else {
+      exp_maps[0] = ExpMapFromQuat(relative[0]);
+      ContinuousExpMaps(relative.data() + 1, frames - 1, exp_maps[0], exp_maps.data() + 1);
+    }
+    for (int f = 0; f < frames; ++f) out.pose.block<1, 3>(f, 3 * i) = exp_maps[f].cast<float>().transpose();
   }
   return out;
 }

@@ -44,18 +44,23 @@ double WrapNear(double angle, double target) {
   return std::abs(gap) < kPi ? angle : angle + kTwoPi * std::round(gap / kTwoPi);
 }
 
-// atan2(y[n], x[n]) for the three pairs at once. On x86-64, SLEEF's vectorised atan2 (1.0 ULP,
-// as glibc's; one call of two lanes costs what one glibc atan2 does, so the three take two
-// calls instead of three and a half; bench/RESULTS.md, "Capacity"); elsewhere the C library's.
-std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<double, 3>& x) {
-  std::array<double, 3> out;
+// atan2(y[n], x[n]) for two and for three pairs at once. On x86-64, SLEEF's vectorised atan2
+// (1.0 ULP, as glibc's): one call of two lanes costs what one glibc atan2 does (bench/RESULTS.md,
+// "Capacity: Euler angles two to a call"). Elsewhere the C library's.
+std::array<double, 2> Atan2Of2(const std::array<double, 2>& y, const std::array<double, 2>& x) {
+  std::array<double, 2> out;
 #if defined(__SSE2__)
   _mm_storeu_pd(out.data(), Sleef_atan2d2_u10(_mm_set_pd(y[1], y[0]), _mm_set_pd(x[1], x[0])));
-  out[2] = _mm_cvtsd_f64(Sleef_atan2d2_u10(_mm_set_sd(y[2]), _mm_set_sd(x[2])));
 #else
-  for (int n = 0; n < 3; ++n) out[n] = std::atan2(y[n], x[n]);
+  for (int n = 0; n < 2; ++n) out[n] = std::atan2(y[n], x[n]);
 #endif
   return out;
+}
+
+std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<double, 3>& x) {
+  const std::array<double, 2> first = Atan2Of2({y[0], y[1]}, {x[0], x[1]});
+  const std::array<double, 2> last = Atan2Of2({y[2], 0.0}, {x[2], 1.0});
+  return {first[0], first[1], last[0]};
 }
 
 // The canonical decomposition: outer angles in [-pi, pi], middle angle in [-pi/2, pi/2].
@@ -145,13 +150,24 @@ Quat QuatFromExpMap(const Vec3& v) {
   return Quat(std::cos(angle / 2), xyz.x(), xyz.y(), xyz.z()).normalized();
 }
 
-Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
-  // ExpMapFromQuat's steps written out, so the axis and angle come from one normalisation
-  // (features convert every joint of every frame through here).
+namespace {
+
+// ContinuousExpMap's steps written out, so the axis and angle come from one normalisation:
+// the unit quaternion's vector part with w >= 0 and its length, then (ExpMapNear) the angle
+// and the equivalent closest to `previous`.
+struct HalfTurn {
+  Vec3 vec;
+  double w, sin_half;
+};
+
+HalfTurn HalfTurnOf(const Quat& q) {
   const double scale = (q.w() < 0 ? -1.0 : 1.0) / q.norm();
   const Vec3 vec = q.vec() * scale;
-  const double sin_half = vec.norm();
-  const double angle = sin_half == 0 ? 0.0 : 2 * std::atan2(sin_half, q.w() * scale);
+  return HalfTurn{vec, q.w() * scale, vec.norm()};
+}
+
+Vec3 ExpMapNear(const HalfTurn& h, double atan2_half, const Vec3& previous) {
+  const double angle = h.sin_half == 0 ? 0.0 : 2 * atan2_half;
   if (angle < kTinyAngle) {
     // The identity: zero, or a whole number of turns about any axis. Keep previous's axis.
     const double previous_length = previous.norm();
@@ -162,9 +178,28 @@ Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
   // The equivalents are axis * t for t in angle + 2 pi Z (negative t flips the direction);
   // |axis * t - previous| is smallest for the t closest to axis . previous. Within pi of the
   // angle that is the angle itself, the common case.
-  const Vec3 axis = vec / sin_half;
+  const Vec3 axis = h.vec / h.sin_half;
   const double along = axis.dot(previous);
   return axis * (std::abs(along - angle) < kPi ? angle : WrapNear(angle, along));
+}
+
+}  // namespace
+
+Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
+  // The same atan2 as ContinuousExpMaps', so one quaternion gives the same exp map either way.
+  const HalfTurn h = HalfTurnOf(q);
+  return ExpMapNear(h, Atan2Of2({h.sin_half, 0.0}, {h.w, 1.0})[0], previous);
+}
+
+void ContinuousExpMaps(const Quat* q, int count, const Vec3& previous, Vec3* out) {
+  Vec3 before = previous;
+  for (int f = 0; f < count; f += 2) {
+    const HalfTurn a = HalfTurnOf(q[f]);
+    const HalfTurn b = f + 1 < count ? HalfTurnOf(q[f + 1]) : HalfTurn{Vec3::Zero(), 1.0, 0.0};
+    const std::array<double, 2> half = Atan2Of2({a.sin_half, b.sin_half}, {a.w, b.w});
+    before = out[f] = ExpMapNear(a, half[0], before);
+    if (f + 1 < count) before = out[f + 1] = ExpMapNear(b, half[1], before);
+  }
 }
 
 Quat QuatFromAxisAngle(const Vec3& axis, double angle) {

@@ -39,6 +39,12 @@ Quat QuatFromExpMap(const Vec3& v);
 // time across the pi boundary.
 Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous);
 
+// ContinuousExpMap along a sequence: out[f] is the exp map of q[f] closest to out[f - 1], out[0]
+// the one closest to `previous`: bit for bit what ContinuousExpMap gives one at a time, with
+// the angles' atan2 taken two to a vector call (ToFeatures converts every joint of every frame
+// through here).
+void ContinuousExpMaps(const Quat* q, int count, const Vec3& previous, Vec3* out);
+
 // q or -q, whichever is closer to `previous` (same rotation; continuous for interpolation).
 inline Quat QuatCloseTo(const Quat& q, const Quat& previous) { return q.dot(previous) < 0 ? Quat(-q.coeffs()) : q; }
 
