@@ -38,10 +38,13 @@ double Parity(const EulerOrder& order) { return (order[1] - order[0] + 3) % 3 ==
 
 // `angle` plus the multiple of 2 pi that brings it closest to `target`.
 double WrapNear(double angle, double target) {
-  // Within pi the multiple is 0: the common case (a frame's angles move little), without
-  // round's library call.
+  // Within pi the multiple is 0 (a frame's angles move little), within 3 pi one turn (the
+  // Euler decomposition's alternative, a half turn off): round's turn, but for the last bit at
+  // the half-way points, without its library call in the two cases that are nearly all.
   const double gap = target - angle;
-  return std::abs(gap) < kPi ? angle : angle + kTwoPi * std::round(gap / kTwoPi);
+  if (std::abs(gap) < kPi) return angle;
+  if (std::abs(gap) < 3 * kPi) return angle + (gap > 0 ? kTwoPi : -kTwoPi);
+  return angle + kTwoPi * std::round(gap / kTwoPi);
 }
 
 // atan2(y[n], x[n]) for two and for three pairs at once. On x86-64, SLEEF's vectorised atan2
