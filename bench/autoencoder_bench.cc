@@ -1,5 +1,6 @@
-// Autoencoder throughput: Encode + Decode on one core against a direct-loop convolution, and
-// a training step (loss and gradient of a 16-window batch) at 1 and 2 threads.
+// Autoencoder throughput: Encode + Decode on one core against a direct-loop convolution, a
+// stream's thin decoder products warm and after other weights, and a training step (loss and
+// gradient of a 16-window batch) at 1 and 2 threads.
 //
 //   autoencoder_bench --benchmark_min_time=0.5
 //
@@ -9,6 +10,7 @@
 // wall-clock second (its CPU column sums both threads), so run those on a quiet machine.
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <vector>
 
@@ -105,6 +107,29 @@ void BM_NaiveEncodeDecode(benchmark::State& state) {
   RunEncodeDecode(state, NaiveEncode, NaiveDecode);
 }
 BENCHMARK(BM_NaiveEncodeDecode)->Arg(300)->Unit(benchmark::kMillisecond);
+
+// A stream's decoder window product (DecodeWindowFromHidden: 1 MB of weights, the rows one
+// message made ready) per row, warm (the same call again) or, with the second argument 1,
+// right after an encoder window product of as many rows (another 1 MB: what a stream does
+// between two decodes), timed alone. Arguments: rows, evicted. The figure is us_per_row:
+// how much of a thin product's cost is reading the weights back into the cache, the part
+// that batching rows (of a longer message, or across streams) spreads.
+void BM_DecodeWindowRows(benchmark::State& state) {
+  const int rows = static_cast<int>(state.range(0));
+  const bool evicted = state.range(1) != 0;
+  const WindowKernels kernels(AutoencoderWeights::Random(kShape, 1));
+  const RowMatrixXf x = Sequence(rows + kShape.kernel, 2);
+  const RowMatrixXf v = DecoderHiddenRows(kernels, EncodeWindow(kernels, x, 0, static_cast<int>(x.rows())));
+  double decode_seconds = 0;
+  for (auto _ : state) {
+    if (evicted) benchmark::DoNotOptimize(EncodeWindow(kernels, x, kShape.kernel / 2, rows));
+    const auto start = std::chrono::steady_clock::now();
+    benchmark::DoNotOptimize(DecodeWindowFromHidden(kernels, v, kShape.kernel / 2, rows));
+    decode_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  state.counters["us_per_row"] = 1e6 * decode_seconds / (static_cast<double>(state.iterations()) * rows);
+}
+BENCHMARK(BM_DecodeWindowRows)->ArgsProduct({{1, 4, 16, 64, 256}, {0, 1}});
 
 // One training step's loss and gradient: 16 windows of up to 240 frames, as the trainer batches
 // them (a few shorter, as at the ends of clips). Argument: threads.
