@@ -60,7 +60,7 @@ endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # SLEEF: the standard vectorised elementary functions (PyTorch's and Arm's libraries use it);
-# the engine takes the three atan2 of an Euler decomposition in vector lanes (rotation.cc).
+# the engine takes the atan2 of Euler angles and exp maps two to a vector call (rotation.cc).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SLEEF REQUIRED IMPORTED_TARGET sleef)
 find_package(OpenMP REQUIRED)

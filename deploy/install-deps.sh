@@ -11,7 +11,7 @@ set -euo pipefail
 build_packages=(
   build-essential cmake pkg-config git openssl
   libeigen3-dev            # linear algebra for the engine
-  libsleef-dev             # vectorised atan2 for Euler angles (CMakeLists.txt says why)
+  libsleef-dev             # vectorised atan2 for Euler angles and exp maps (CMakeLists.txt says why)
   nlohmann-json3-dev       # JSON header of the model file (safetensors layout)
   libcli11-dev             # command lines with --help
   libgtest-dev libgmock-dev  # unit tests (GoogleTest and its matchers)

@@ -259,6 +259,32 @@ TEST(RotationTest, ContinuousExpMapSweepThroughAFullTurn) {
   }
 }
 
+TEST(RotationTest, ContinuousExpMapsAlongFramesIsContinuousExpMapOneAtATime) {
+  // A joint turning past pi, through the identity and back, with rounding-level noise: the
+  // sequence form (atan2 two to a vector call) must give exactly the one-at-a-time values,
+  // for odd and even lengths and from either lane.
+  std::mt19937 random(7);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  const Vec3 axis = Vec3(0.3, -0.8, 0.5).normalized();
+  std::vector<Quat> q;
+  for (int f = 0; f < 41; ++f) {
+    const double angle = (f < 20 ? 170.0 + 3.0 * f : 230.0 - 12.0 * (f - 20)) * kDeg;
+    q.push_back(QuatFromAxisAngle(axis + Vec3(noise(random), noise(random), noise(random)), angle));
+  }
+  q[30] = Quat::Identity();
+  const Vec3 start(0.1, -0.2, 0.3);
+  for (int count : {0, 1, 2, 7, 40, 41}) {
+    std::vector<Vec3> batched(count);
+    ContinuousExpMaps(q.data(), count, start, batched.data());
+    Vec3 previous = start;
+    for (int f = 0; f < count; ++f) {
+      const Vec3 one = ContinuousExpMap(q[f], previous);
+      ASSERT_EQ(batched[f], one) << "frame " << f << " of " << count;
+      previous = one;
+    }
+  }
+}
+
 TEST(RotationTest, QuatCloseToPicksTheNearerSign) {
   const Quat q = QuatFromAxisAngle(Vec3::UnitY(), 0.4);
   const Quat minus(-q.coeffs());

@@ -1,7 +1,7 @@
 #include "motionstyle/rotation.h"
 
-#include <cassert>
 #include <array>
+#include <cassert>
 #include <cmath>
 
 #if defined(__SSE2__)
@@ -49,7 +49,7 @@ double WrapNear(double angle, double target) {
 
 // atan2(y[n], x[n]) for two and for three pairs at once. On x86-64, SLEEF's vectorised atan2
 // (1.0 ULP, as glibc's): one call of two lanes costs what one glibc atan2 does (bench/RESULTS.md,
-// "Capacity: Euler angles two to a call"). Elsewhere the C library's.
+// "Capacity: Euler angles and exp maps two to a vector call"). Elsewhere the C library's.
 std::array<double, 2> Atan2Of2(const std::array<double, 2>& y, const std::array<double, 2>& x) {
   std::array<double, 2> out;
 #if defined(__SSE2__)
