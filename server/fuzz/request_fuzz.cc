@@ -311,6 +311,17 @@ void FuzzRegistration(FuzzedDataProvider& data, const Fixture& f) {
 
 }  // namespace
 
+// LeakSanitizer's exit check runs while the fixture's server is still up (it is made once and
+// never shut down, so that every input meets a warm server). A long run makes gRPC's sync
+// thread pool grow and shrink, and at exit it reports the pool's finished worker threads
+// (ThreadManager::MainWorkLoop, grpc_core::Thread: 176 bytes after a 30-minute run), which
+// gRPC frees only when the server shuts down. Those two are gRPC's, not a request's: any other
+// leak is still reported.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:grpc::ThreadManager::MainWorkLoop\n"
+         "leak:grpc_core::Thread::Thread\n";
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* bytes, std::size_t size) {
   const Fixture& f = TheFixture();
   FuzzedDataProvider data(bytes, size);
