@@ -16,23 +16,23 @@ namespace {
 using R = Role;
 
 const std::vector<R>& LeftLeg() {
-  static const std::vector<R> roles = {R::kLeftThigh, R::kLeftShin, R::kLeftFoot, R::kLeftToe};
+  static const std::vector<R>& roles = *new std::vector<R>{R::kLeftThigh, R::kLeftShin, R::kLeftFoot, R::kLeftToe};
   return roles;
 }
 const std::vector<R>& RightLeg() {
-  static const std::vector<R> roles = {R::kRightThigh, R::kRightShin, R::kRightFoot, R::kRightToe};
+  static const std::vector<R>& roles = *new std::vector<R>{R::kRightThigh, R::kRightShin, R::kRightFoot, R::kRightToe};
   return roles;
 }
 const std::vector<R>& LeftArm() {
-  static const std::vector<R> roles = {R::kLeftClavicle, R::kLeftUpperArm, R::kLeftForearm, R::kLeftHand};
+  static const std::vector<R>& roles = *new std::vector<R>{R::kLeftClavicle, R::kLeftUpperArm, R::kLeftForearm, R::kLeftHand};
   return roles;
 }
 const std::vector<R>& RightArm() {
-  static const std::vector<R> roles = {R::kRightClavicle, R::kRightUpperArm, R::kRightForearm, R::kRightHand};
+  static const std::vector<R>& roles = *new std::vector<R>{R::kRightClavicle, R::kRightUpperArm, R::kRightForearm, R::kRightHand};
   return roles;
 }
 const std::vector<R>& SpineAndHead() {
-  static const std::vector<R> roles = {R::kSpine, R::kChest, R::kNeck, R::kHead};
+  static const std::vector<R>& roles = *new std::vector<R>{R::kSpine, R::kChest, R::kNeck, R::kHead};
   return roles;
 }
 

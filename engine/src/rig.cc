@@ -1,6 +1,7 @@
 #include "motionstyle/rig.h"
 
 #include <algorithm>
+#include <array>
 #include <cctype>
 #include <cmath>
 #include <fstream>
@@ -36,8 +37,11 @@ struct Convention {
   std::array<std::vector<std::string_view>, kNumLimbs> limbs;
 };
 
+// Never destroyed (as every table here that threads read): a server's threads may still map
+// a stream's rig while the process exits, after the static destructors ran (the request
+// fuzzer found a read of this table freed at exit).
 const std::vector<Convention>& Conventions() {
-  static const std::vector<Convention> conventions = {
+  static const std::vector<Convention>& conventions = *new std::vector<Convention>{
       {"bandai", {{{"shoulder"}, {"upperarm"}, {"lowerarm"}, {"hand"}, {"upperleg"}, {"lowerleg"}, {"foot"}, {"toes"}}}},
       {"cmu/mixamo/humanik",
        {{{"shoulder"}, {"arm"}, {"forearm"}, {"hand"}, {"upleg"}, {"leg"}, {"foot"}, {"toebase", "toe"}}}},
@@ -552,8 +556,8 @@ absl::StatusOr<Rig> FindRig(const Clip& clip, const RigOptions& options) {
                                 "), and its structure does not stand like a person (legs below the pelvis, the "
                                 "neck above it along ", rig.up, "); give a rig map if it is a humanoid"));
   // A human leg, hip to ankle, is about 80 cm.
-  static const std::vector<std::pair<const char*, double>> kUnits = {
-      {"cm", 1}, {"m", 100}, {"mm", 0.1}, {"dm", 10}, {"in", 2.54}};
+  static const std::array<std::pair<const char*, double>, 5> kUnits = {
+      {{"cm", 1}, {"m", 100}, {"mm", 0.1}, {"dm", 10}, {"in", 2.54}}};
   if (options.units == "auto") {
     double best_error = 1e300;
     for (const auto& [name, cm] : kUnits) {

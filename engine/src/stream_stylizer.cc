@@ -165,9 +165,10 @@ struct Track {
 // each with a short-lived converter, do not lay the weights out again (3 % of a 300-frame
 // Stylize); a model without one keeps it while a stream of it lives.
 std::shared_ptr<const WindowKernels> SharedWindowKernels(const Model& model) {
-  static std::mutex mutex;
-  static std::map<std::string, std::shared_ptr<const WindowKernels>> by_id;
-  static std::map<const Model*, std::weak_ptr<const WindowKernels>> by_address;
+  // Never destroyed: a server's threads may open a stream while the process exits.
+  static std::mutex& mutex = *new std::mutex;
+  static auto& by_id = *new std::map<std::string, std::shared_ptr<const WindowKernels>>;
+  static auto& by_address = *new std::map<const Model*, std::weak_ptr<const WindowKernels>>;
   std::lock_guard<std::mutex> lock(mutex);
   if (!model.id.empty()) {
     std::shared_ptr<const WindowKernels>& kernels = by_id[model.id];
