@@ -891,9 +891,10 @@ TEST(ServerStoreTest, ARestartKeepsTheStyles) {
   EXPECT_TRUE(result.status.ok()) << result.status.error_message();
 }
 
-// A style stored by an earlier version, without the hands the gesture term reads, is still
-// served, and registering its clip again stores it with them.
-TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHands) {
+// A style stored by an earlier version, without the hands the gesture term reads and the
+// mean posture the standing term reads, is still served, and registering its clip again
+// stores it with them.
+TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHandsAndThePosture) {
   TempDir dir("old-bank");
   server::ServerConfig config;
   config.store_directory = dir.path();
@@ -911,6 +912,7 @@ TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHands) {
   auto file = ReadTensorFile(path);
   ASSERT_TRUE(file.ok()) << file.status();
   ASSERT_EQ(file->tensors.erase("arm_reach"), 1u);  // as written before the gesture term
+  ASSERT_EQ(file->tensors.erase("mean_pose"), 1u);  // and before the standing term's stance
   ASSERT_TRUE(WriteTensorFile(*file, path).ok());
   {
     auto second = TestServer::Start(config);
@@ -922,6 +924,7 @@ TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHands) {
   auto again = ReadTensorFile(path);
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_EQ(again->tensors.count("arm_reach"), 1u);
+  EXPECT_EQ(again->tensors.count("mean_pose"), 1u);
 }
 
 // A process killed (SIGKILL) while it writes styles leaves a store that opens: every style it

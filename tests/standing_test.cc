@@ -8,7 +8,9 @@
 #include <string>
 
 #include "example_styles.h"
+#include "motionstyle/features.h"
 #include "motionstyle/metrics.h"
+#include "motionstyle/tensor_file.h"
 #include "streamed.h"
 
 namespace motionstyle {
@@ -66,6 +68,59 @@ TEST_F(Standing, AWalkIsTouchedOnlyWhereItStands) {
     EXPECT_GT(LargestChange(kept, stepping, Joint(joint), 0, first), 0.05) << joint;  // it stood there
     EXPECT_LT(change, 1e-6) << joint;
   }
+}
+
+// Where the source stands fully, its legs take exactly the style's stance: the source's own
+// exp-maps plus the style's mean posture less the model's (StyleBank::mean_pose). Without the
+// foot clean-up, which moves the legs after the term.
+TEST_F(Standing, AStandingSourceTakesTheStylesMeanPosture) {
+  const Features source = *ToFeatures(model.layout, bye);
+  const auto& rotating = model.layout.rotating_joints;
+  std::vector<int> columns;
+  for (const char* joint : {"UpperLeg_L", "LowerLeg_L", "Foot_L", "UpperLeg_R", "LowerLeg_R", "Foot_R"}) {
+    const int row = static_cast<int>(std::find(rotating.begin(), rotating.end(), Joint(joint)) - rotating.begin());
+    ASSERT_LT(row, static_cast<int>(rotating.size())) << joint;
+    for (int c = 0; c < 3; ++c) columns.push_back(3 * row + c);
+  }
+  auto stance = [&](const StyleBank& bank) { return (bank.mean_pose - model.normalisation.mean.transpose()).eval(); };
+  // The two styles stand differently, so taking the wrong one (or none) fails below.
+  double apart = 0;
+  for (int c : columns) apart = std::max(apart, static_cast<double>(std::abs(stance(active)(c) - stance(elderly)(c))));
+  EXPECT_GT(apart, 0.05);
+  for (const StyleBank* bank : {&active, &elderly}) {
+    const Features out = *ToFeatures(model.layout, Stylized(bye, *bank, true, false));
+    ASSERT_EQ(out.num_frames(), source.num_frames());
+    const Eigen::RowVectorXf expected = stance(*bank);
+    int exact = 0;
+    for (int f = 0; f < out.num_frames(); ++f) {
+      double worst = 0;
+      for (int c : columns)
+        worst = std::max(worst, static_cast<double>(std::abs(out.pose(f, c) - source.pose(f, c) - expected(c))));
+      exact += worst < 1e-3;
+    }
+    std::printf("standing wave: the legs are the source's plus the stance in %d of %d frames\n", exact, out.num_frames());
+    EXPECT_GT(exact, out.num_frames() / 2);
+  }
+}
+
+// Banks carry the mean posture through their file; a bank file written before it loads
+// without one, and the standing term then keeps the source's own legs against that style.
+TEST_F(Standing, BanksCarryTheMeanPostureAndOldBankFilesStillLoad) {
+  ASSERT_EQ(active.mean_pose.size(), model.layout.pose_dim());
+  TensorFile file = StyleBankToTensorFile(active);
+  EXPECT_EQ(StyleBankFromTensorFile(file, "bank")->mean_pose, active.mean_pose);
+  file.tensors.erase("mean_pose");
+  const auto old = StyleBankFromTensorFile(file, "old bank");
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_EQ(old->mean_pose.size(), 0);
+  const Features source = *ToFeatures(model.layout, bye);
+  const Features out = *ToFeatures(model.layout, Stylized(bye, *old, true, false));
+  const int thigh = static_cast<int>(std::find(model.layout.rotating_joints.begin(), model.layout.rotating_joints.end(),
+                                               Joint("UpperLeg_L")) - model.layout.rotating_joints.begin());
+  int own = 0;
+  for (int f = 0; f < out.num_frames(); ++f)
+    own += (out.pose.row(f).segment<3>(3 * thigh) - source.pose.row(f).segment<3>(3 * thigh)).norm() < 1e-3;
+  EXPECT_GT(own, out.num_frames() / 2);
 }
 
 TEST_F(Standing, AStandingStreamIsTheOfflineResult) {

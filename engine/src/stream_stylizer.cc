@@ -57,10 +57,6 @@ constexpr long kGestureHold = 15;
 // standing gestures move it 0.1-5 cm there, walks 65-140 cm (bench/RESULTS.md).
 constexpr long kStandingBack = 15;
 constexpr double kStandingNear = 10, kStandingFar = 30;
-// A standing source takes the style's stance: the stylised and the source's poses, each
-// through two causal exponential averages of this time constant (a gait cycle's swing is cut
-// to ~5 %), give the posture the style holds; the difference goes onto the source's own.
-constexpr double kStanceSeconds = 0.75;
 
 // Frames indexed from a moving base: older frames are dropped once nothing needs them, so
 // an endless stream holds a bounded window.
@@ -213,9 +209,9 @@ struct StreamStylizer::State {
   Window<float> standing;
   Eigen::RowVectorXf standing_channels;
   int standing_pelvis = -1, standing_spine = -1;
-  // The stance (kStanceSeconds): the averages' two stages of the stylised pose and of the
-  // source's, updated with every emitted frame (empty before the first).
-  std::array<Eigen::RowVectorXf, 2> stance_style, stance_source;
+  // The model's mean posture (its normalisation's mean pose): a style's stance is its
+  // StyleBank::mean_pose less this.
+  Eigen::RowVectorXf model_mean_pose;
   Window<Eigen::RowVectorXf> latent;
   Eigen::RowVectorXf previous_pose;  // exp-maps of the last frame, for continuity
   Eigen::RowVectorXf previous_mirrored_pose;
@@ -994,29 +990,41 @@ void KeepGestures(const State& s, long t, Eigen::RowVectorXf* pose) {
   }
 }
 
+// The stance a standing source takes at source time `seconds`: each style's mean posture less
+// the model's (StyleBank::mean_pose), mixed per channel as the styles are (blend weight times
+// mask). Both means are walks' where the style clip walks, so what walking does to a posture
+// cancels and what the style does to it stays (a stance read from the stylised output itself
+// keeps the walk's: bench/RESULTS.md).
+Eigen::RowVectorXf StanceAt(const State& s, double seconds) {
+  const std::vector<double> w = NormalisedWeights(s, seconds);
+  const Eigen::Index width = s.model_mean_pose.size();
+  Eigen::RowVectorXf sum = Eigen::RowVectorXf::Zero(width), total = sum;
+  for (std::size_t i = 0; i < s.tracks.size(); ++i) {
+    if (!(w[i] > 0)) continue;
+    const Eigen::RowVectorXf m = static_cast<float>(w[i]) * s.tracks[i].MaskAt(seconds);
+    const Eigen::RowVectorXf& mean = s.tracks[i].bank->mean_pose;
+    if (mean.size() == width) sum += m.cwiseProduct(mean - s.model_mean_pose);  // older banks: none
+    total += m;
+  }
+  return (total.array() > 0).select(sum.array() / total.array().max(1e-12f), 0.0f).matrix();
+}
+
 // The standing term on output frame t's pose: the pelvis and the legs toward the source's own
-// by how much the source stands there times the style's share of each channel (the strength;
-// with masks, the decoded share), so a standing source's feet stay planted; the spine's
-// rotation makes up for the pelvis's change, so the chest, the arms and the head stay where
-// the style put them (a gesture's hand too).
+// plus the style's stance (StanceAt), by how much the source stands there times the style's
+// share of each channel (the strength; with masks, the decoded share), so a standing
+// source's feet stay planted; the spine's rotation makes up for the pelvis's change, so the
+// chest, the arms and the head stay where the style put them (a gesture's hand too).
 void KeepStanding(State& s, long t, Eigen::RowVectorXf* pose) {
   if (s.standing_channels.size() == 0) return;
   const double source = s.mixed_source[t];
-  Eigen::RowVectorXf own = s.model->normalisation.Undo(RowMatrixXf(RowAt(s.pose, source)));
-  // The stance: both averages advance with every frame, standing or not.
-  const float alpha = static_cast<float>(1 - std::exp(-1 / (kStanceSeconds * s.fps)));
-  for (auto [average, input] : {std::pair{&s.stance_style, pose}, std::pair{&s.stance_source, &own}}) {
-    if ((*average)[0].size() == 0) (*average)[0] = (*average)[1] = *input;
-    (*average)[0] += alpha * (*input - (*average)[0]);
-    (*average)[1] += alpha * ((*average)[0] - (*average)[1]);
-  }
   const float w = StandingAt(s, source);
   if (!(w > 0)) return;
+  Eigen::RowVectorXf own = s.model->normalisation.Undo(RowMatrixXf(RowAt(s.pose, source)));
   const std::vector<Quat>& reference = s.layout->reference;
   auto rotation = [&](int i) { return reference[i] * QuatFromExpMap(pose->segment<3>(3 * i).transpose().cast<double>()); };
   const int pelvis = s.standing_pelvis, spine = s.standing_spine;
   const Quat chest_side = rotation(pelvis) * rotation(spine);  // the spine in the pelvis's parent
-  own += s.stance_style[1] - s.stance_source[1];
+  own += StanceAt(s, source / s.fps);
   const Eigen::RowVectorXf share = s.masked ? s.decoded_share[t]
                                             : Eigen::RowVectorXf::Constant(pose->size(), static_cast<float>(s.strength.At(source / s.fps)));
   *pose += (w * s.standing_channels.cwiseProduct(share)).cwiseProduct(own - *pose);
@@ -1045,6 +1053,7 @@ void FindStandingJoints(const Model& model, State* s) {
   s->standing_channels = ChannelMask(layout, channels);
   s->standing_pelvis = row(pelvis);
   s->standing_spine = row(spine);
+  s->model_mean_pose = model.normalisation.mean.transpose();
 }
 
 // Emits every output frame whose smoothing window is decoded.

@@ -61,7 +61,8 @@ int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) /
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
-                          whitened.size() + height.size() + speed.size() + arm_reach.size() + patch_norm.size()) +
+                          whitened.size() + height.size() + speed.size() + arm_reach.size() + mean_pose.size() +
+                          patch_norm.size()) +
          sizeof(int) * patch_start.size();
 }
 
@@ -113,6 +114,7 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
     bank.arm_reach.resize(2 * clip.num_frames, kArmReachValues);
     bank.arm_reach << ArmReachOf(layout, *chains, features->pose), ArmReachOf(layout, *chains, mirrored->pose);
   }
+  bank.mean_pose = 0.5f * (features->pose.colwise().mean() + mirrored->pose.colwise().mean());
   BuildPatches(&bank);
   return bank;
 }
@@ -139,6 +141,7 @@ TensorFile StyleBankToTensorFile(const StyleBank& bank) {
   file.tensors["speed"] = F32({static_cast<std::int64_t>(bank.speed.size())},
                               std::vector<double>(bank.speed.begin(), bank.speed.end()));
   if (bank.arm_reach.rows() > 0) file.tensors["arm_reach"] = F32({bank.arm_reach.rows(), kArmReachValues}, Values(bank.arm_reach));
+  if (bank.mean_pose.size() > 0) file.tensors["mean_pose"] = F32({bank.mean_pose.size()}, Values(bank.mean_pose));
   file.metadata["format"] = kFormat;
   file.metadata["version"] = std::to_string(kVersion);
   file.metadata["model_id"] = bank.model_id;
@@ -221,6 +224,10 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
   if (const Tensor* arm_reach = tensor("arm_reach")) {  // optional: banks saved before it have none
     if (auto s = expect(arm_reach, "arm_reach", {frames, kArmReachValues}); !s.ok()) return s;
     bank.arm_reach = matrix(*arm_reach, frames, kArmReachValues);
+  }
+  if (const Tensor* mean_pose = tensor("mean_pose")) {  // optional too
+    if (mean_pose->shape.size() != 1) return error("mean_pose must have one dimension");
+    bank.mean_pose = matrix(*mean_pose, 1, mean_pose->shape[0]);
   }
   BuildPatches(&bank);
   return bank;

@@ -49,6 +49,12 @@ struct StyleBank {
   // term. Empty in banks saved before it existed (version 1 files without the tensor): the
   // converter then keeps no gestures against this style.
   ArmReachRows arm_reach;
+  // The style's mean posture: the mean pose row (exp-maps from the layout's reference, not
+  // normalised) of the clip and its mirror. Less the model's mean posture it is the posture
+  // the style holds beyond an average walk's, which the converter's standing term gives a
+  // standing source. Empty in banks saved before it existed: the term then keeps the
+  // source's own legs against this style.
+  Eigen::RowVectorXf mean_pose;
   // The patches: every window of L frames (stride 1) that lies inside the clip or inside the
   // mirror, by the row of `whitened` where it begins, and the Euclidean length of its
   // L x latent values (for cosine similarity). Derived from `whitened`; not serialised.

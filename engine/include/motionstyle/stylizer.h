@@ -79,8 +79,8 @@ struct ConverterOptions {
   // not step (their lead along the heading moves less than 10 cm over the half second before
   // a frame and the encoder's reach after it; fully stepping from 30 cm; walks move it
   // 65-140 cm), the pelvis and the legs keep the source's motion plus the style's stance (the
-  // difference between the stylised and the source's poses, each through a slow causal
-  // average), with the source's root height; the spine makes up for the pelvis so the chest,
+  // style clip's mean posture less the model's: StyleBank::mean_pose), with the source's
+  // root height; the spine makes up for the pelvis so the chest,
   // arms and head stay the style's. A standing source's feet stay planted instead of walking
   // on the spot, and a walk's first and last standing frames too (bench/RESULTS.md).
   bool keep_standing = true;
