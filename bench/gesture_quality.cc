@@ -278,8 +278,9 @@ int main(int argc, char** argv) {
   std::vector<const Clip*> standing_neutral;
   for (const Clip& c : standing_normal) standing_neutral.push_back(&c);
   std::printf("\nlower-body style distance against real standing gestures of the style (%zu normal takes of "
-              "bow, bye, byebye, guide; 0 = the style's takes of them, 1 = the normal ones)\n%-14s %22s %22s %22s\n",
-              standing_normal.size(), "style", "outputs, gesture term", "outputs, without it", "the style's, left out");
+              "bow, bye, byebye, guide; 0 = the style's takes of them, 1 = the normal ones)\n%-14s %22s %22s %22s %22s\n",
+              standing_normal.size(), "style", "outputs, gesture term", "outputs, without it", "the style's, left out",
+              "standing style clips");
   for (std::size_t b = 0; b < banks.size(); ++b) {
     const auto style = dataset1_style.find(bank_names[b].substr(0, bank_names[b].find('_')));
     if (style == dataset1_style.end()) continue;
@@ -293,8 +294,8 @@ int main(int argc, char** argv) {
       return OrDie(BuildStyleReference(model.layout, reference, standing_neutral, lower), "standing reference");
     };
     const StyleReference ref = reference_of(-1);
-    double sum[3] = {0, 0, 0};
-    int count[3] = {0, 0, 0};
+    double sum[4] = {0, 0, 0, 0};
+    int count[4] = {0, 0, 0, 0};
     auto add = [&](int column, const StyleReference& r, const Clip& clip) {
       auto d = StyleFrechetDistance(model.layout, r, clip);
       const std::optional<double> n = d.ok() ? NormalisedStyleDistance(r, *d) : std::nullopt;
@@ -306,9 +307,17 @@ int main(int argc, char** argv) {
         o.keep_gestures = keep;
         add(keep ? 0 : 1, ref, OrDie(Stylize(model, source, {WeightedStyle(&banks[b])}, o), "stylize").clip);
       }
-    for (std::size_t i = 0; i < real.size(); ++i) add(2, reference_of(static_cast<int>(i)), real[i]);
+    // What the converter reaches when its style clip stands too: the normal takes stylised
+    // with each standing take of the style, against the reference without that take.
+    for (std::size_t i = 0; i < real.size(); ++i) {
+      const StyleReference without_it = reference_of(static_cast<int>(i));
+      add(2, without_it, real[i]);
+      const StyleBank standing_bank = OrDie(BuildStyleBank(model, real[i]), "standing style clip");
+      for (const Clip& source : standing_normal)
+        add(3, without_it, OrDie(Stylize(model, source, {WeightedStyle(&standing_bank)}, options), "stylize").clip);
+    }
     std::printf("%-14s", bank_names[b].c_str());
-    for (int c = 0; c < 3; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
+    for (int c = 0; c < 4; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
     std::printf("\n");
   }
   return 0;

@@ -913,6 +913,7 @@ TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHandsAndThePosture) {
   ASSERT_TRUE(file.ok()) << file.status();
   ASSERT_EQ(file->tensors.erase("arm_reach"), 1u);  // as written before the gesture term
   ASSERT_EQ(file->tensors.erase("mean_pose"), 1u);  // and before the standing term's stance
+  ASSERT_EQ(file->tensors.erase("standing"), 1u);   // and its standing frames
   ASSERT_TRUE(WriteTensorFile(*file, path).ok());
   {
     auto second = TestServer::Start(config);
@@ -925,6 +926,7 @@ TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHandsAndThePosture) {
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_EQ(again->tensors.count("arm_reach"), 1u);
   EXPECT_EQ(again->tensors.count("mean_pose"), 1u);
+  EXPECT_EQ(again->tensors.count("standing"), 1u);
 }
 
 // A process killed (SIGKILL) while it writes styles leaves a store that opens: every style it

@@ -123,6 +123,29 @@ TEST_F(Standing, BanksCarryTheMeanPostureAndOldBankFilesStillLoad) {
   EXPECT_GT(own, out.num_frames() / 2);
 }
 
+// The term acts only where the style frames used step: against a style clip that stands (the
+// bundled wave as its own style), whose legs already stand in the style, it changes nothing.
+// Banks say per frame how much their clip stands: the wave stands, a walk steps.
+TEST_F(Standing, AStyleClipThatStandsKeepsItsOwnLegs) {
+  const StyleBank standing = *BuildStyleBank(model, bye);
+  ASSERT_EQ(standing.standing.size(), 2u * standing.clip_frames);
+  EXPECT_GT(*std::min_element(standing.standing.begin(), standing.standing.end()), 0.99f);
+  double walking = 0;
+  for (float v : active.standing) walking += v / active.standing.size();
+  std::printf("frames standing: the wave %.2f at least, the active walk %.2f on average\n",
+              *std::min_element(standing.standing.begin(), standing.standing.end()), walking);
+  EXPECT_LT(walking, 0.3);
+  const Clip kept = Stylized(bye, standing, true), off = Stylized(bye, standing, false);
+  ASSERT_EQ(kept.num_frames, off.num_frames);
+  for (int j = 0; j < model.layout.skeleton.num_joints(); ++j) EXPECT_LT(LargestChange(kept, off, j), 1e-9) << j;
+  // Older bank files have no standing frames: read as stepping, so the term acts as before.
+  TensorFile file = StyleBankToTensorFile(standing);
+  ASSERT_EQ(file.tensors.erase("standing"), 1u);
+  const StyleBank old = *StyleBankFromTensorFile(file, "old bank");
+  EXPECT_TRUE(old.standing.empty());
+  EXPECT_GT(LargestChange(Stylized(bye, old, true), off, Joint("UpperLeg_L")), 0.01);
+}
+
 TEST_F(Standing, AStandingStreamIsTheOfflineResult) {
   testing::ExpectStreamIsOffline(model, bye, {WeightedStyle(&elderly)});
 }

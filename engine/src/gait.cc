@@ -120,4 +120,21 @@ std::vector<bool> FootContacts(const FeatureLayout& layout, const Clip& clip, do
   return contacts;
 }
 
+double StandingOfLeadRange(double range) {
+  const double x = std::clamp((range - 10.0) / (30.0 - 10.0), 0.0, 1.0);
+  return 1 - x * x * (3 - 2 * x);
+}
+
+std::vector<float> StandingOfLead(const std::vector<double>& lead) {
+  const long n = static_cast<long>(lead.size());
+  std::vector<float> standing(lead.size());
+  for (long f = 0; f < n; ++f) {
+    const auto first = lead.begin() + std::max(0L, f - kStandingReachFrames);
+    const auto last = lead.begin() + std::min(n, f + kStandingReachFrames + 1);
+    const auto [low, high] = std::minmax_element(first, last);
+    standing[f] = static_cast<float>(StandingOfLeadRange(*high - *low));
+  }
+  return standing;
+}
+
 }  // namespace motionstyle

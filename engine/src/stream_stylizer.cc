@@ -51,12 +51,6 @@ constexpr double kTurnRateFrom = 0.2, kTurnRateFull = 0.5;
 // The gesture term holds an arm's weight this many frames after its hand came back near the
 // style's hands.
 constexpr long kGestureHold = 15;
-// The standing term: a source frame stands where the feet's lead (gait.h FootLead) moves
-// less than kStandingNear (model units: cm on the bundled skeleton) over the half second
-// before it and the encoder's reach after it, fully, and steps beyond kStandingFar. Real
-// standing gestures move it 0.1-5 cm there, walks 65-140 cm (bench/RESULTS.md).
-constexpr long kStandingBack = 15;
-constexpr double kStandingNear = 10, kStandingFar = 30;
 
 // Frames indexed from a moving base: older frames are dropped once nothing needs them, so
 // an endless stream holds a bounded window.
@@ -130,6 +124,7 @@ struct Track {
   Window<Eigen::RowVectorXf> latent;
   Window<double> height;
   Window<double> speed;      // the style frames' speed over ground (RootMode::kStyleStride)
+  Window<double> standing;   // how much the style frames stand (StyleBank::standing)
   Window<double> source_frame;
   long final_end = 0;        // output frames [0, final_end) are final
   // Trailing sum over the last `content_window` coloured rows (for the slow part).
@@ -203,7 +198,7 @@ struct StreamStylizer::State {
   std::optional<ArmChains> arms;
   Window<ArmReachRow> reach;
   Window<std::array<float, 2>> gesture_raw, gesture;
-  // The standing term (keep_standing): how much each source frame stands (kStandingNear),
+  // The standing term (keep_standing): how much each source frame stands (gait.h),
   // the channels it keeps (the pelvis and the legs), and the rotating rows of the pelvis and
   // of the spine joint that hangs from it (whose rotation makes up for the pelvis's).
   Window<float> standing;
@@ -264,8 +259,9 @@ struct StreamStylizer::State {
   // Per output frame: source frame, root height, the styles' strength on the gait (the
   // strength, times the legs' share with masks, less a gesture's hold: the stride's weight),
   // on the legs (the same but for the gesture: the foot clean-up's weight), the styles'
-  // speed over ground.
-  Window<double> mixed_source, mixed_height, mixed_strength, mixed_legs, mixed_speed;
+  // speed over ground, and the standing term's weight (how much the source stands where the
+  // style frames used step: KeepStanding).
+  Window<double> mixed_source, mixed_height, mixed_strength, mixed_legs, mixed_speed, mixed_standing;
   // With masks, per decoded row: the strength times each channel's share of style (the
   // smoothing's weight, so joints outside every mask stay the source's reconstruction).
   Window<Eigen::RowVectorXf> decoded_share;
@@ -573,7 +569,9 @@ void FinalizeTrackFrames(State& s, Track& track) {
     }
     const int main_frame = bank.patch_start[p.bank_patch] + i;
     Eigen::RowVectorXf row = bank.whitened.row(main_frame);
-    double h = bank.height[main_frame], v = bank.speed[main_frame];
+    // How much the style frames used stand: 0 (stepping) in banks saved before it was kept.
+    auto stands = [&](int frame) { return bank.standing.empty() ? 0.0 : static_cast<double>(bank.standing[frame]); };
+    double h = bank.height[main_frame], v = bank.speed[main_frame], st = stands(main_frame);
     if (s.options.low_latency) {
       // Cross-fade from where the previous match would have continued in the style clip.
       if (k >= 1 && i < L / 2) {
@@ -585,6 +583,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
           row = w * row + (1 - w) * bank.whitened.row(continued);
           h = w * h + (1 - w) * bank.height[continued];
           v = w * v + (1 - w) * bank.speed[continued];
+          st = w * st + (1 - w) * stands(continued);
         }
       }
     } else {
@@ -596,6 +595,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
         row = w * row + (1 - w) * bank.whitened.row(seam_frame);
         h = w * h + (1 - w) * bank.height[seam_frame];
         v = w * v + (1 - w) * bank.speed[seam_frame];
+        st = w * st + (1 - w) * stands(seam_frame);
       }
     }
     Eigen::RowVectorXf coloured = row * bank.statistics.colour + bank.statistics.mean;
@@ -613,6 +613,7 @@ void FinalizeTrackFrames(State& s, Track& track) {
     track.latent.push_back(coloured);
     track.height.push_back(h);
     track.speed.push_back(v);
+    track.standing.push_back(st);
     track.source_frame.push_back(source);
   }
   track.final_end = std::max(track.final_end, final_end);
@@ -771,14 +772,13 @@ void ReadStanding(State& s, long last) {
   if (s.standing_channels.size() == 0) return;
   const long lead_base = s.frames_in - static_cast<long>(s.foot_lead.size());  // frame of foot_lead[0]
   for (long f = s.standing.end(); f <= last && f < s.frames_in; ++f) {
-    const long from = std::max(f - kStandingBack, lead_base), to = std::min(f + s.encoder_reach, s.frames_in - 1);
+    const long from = std::max(f - kStandingReachFrames, lead_base), to = std::min(f + s.encoder_reach, s.frames_in - 1);
     double low = s.foot_lead[from - lead_base], high = low;
     for (long u = from + 1; u <= to; ++u) {
       low = std::min(low, s.foot_lead[u - lead_base]);
       high = std::max(high, s.foot_lead[u - lead_base]);
     }
-    const double x = std::clamp((high - low - kStandingNear) / (kStandingFar - kStandingNear), 0.0, 1.0);
-    s.standing.push_back(static_cast<float>(1 - x * x * (3 - 2 * x)));
+    s.standing.push_back(static_cast<float>(StandingOfLeadRange(high - low)));
   }
 }
 
@@ -854,9 +854,15 @@ void Mix(State& s) {
     const double a = s.strength.At(seconds);
     const std::vector<double> w = NormalisedWeights(s, seconds);
     const Gait gait = GaitAt(s, seconds);
-    // The styles' strength on the root's height and stride; where the source stands, its own
-    // (its legs are kept, KeepStanding).
-    const double e = a * gait.share * (1 - StandingAt(s, source));
+    // Where the source stands and the style frames used step (their legs would walk on the
+    // spot), the standing term keeps the source's legs (KeepStanding) and its root's height
+    // and stride; where the style frames stand too, their legs already stand in the style.
+    double style_standing = 0;
+    for (long i = 0; i < n; ++i)
+      if (!gait.weights.empty()) style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
+    const double keep = StandingAt(s, source) * (1 - style_standing);
+    // The styles' strength on the root's height and stride.
+    const double e = a * gait.share * (1 - keep);
     const Eigen::RowVectorXf slow = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
                                                            : Eigen::RowVectorXf::Zero(width);
     const Eigen::RowVectorXf own = RowAt(s.latent, source);
@@ -878,6 +884,7 @@ void Mix(State& s) {
     s.mixed_strength.push_back(e);
     s.mixed_legs.push_back(a * gait.legs);
     s.mixed_speed.push_back(v);
+    s.mixed_standing.push_back(keep);
     ++s.mixed_end;
   }
 }
@@ -1017,7 +1024,7 @@ Eigen::RowVectorXf StanceAt(const State& s, double seconds) {
 void KeepStanding(State& s, long t, Eigen::RowVectorXf* pose) {
   if (s.standing_channels.size() == 0) return;
   const double source = s.mixed_source[t];
-  const float w = StandingAt(s, source);
+  const float w = static_cast<float>(s.mixed_standing[t]);
   if (!(w > 0)) return;
   Eigen::RowVectorXf own = s.model->normalisation.Undo(RowMatrixXf(RowAt(s.pose, source)));
   const std::vector<Quat>& reference = s.layout->reference;
@@ -1158,6 +1165,7 @@ void Trim(State& s) {
       t.latent.DropBefore(oldest_frame);
       t.height.DropBefore(oldest_frame);
       t.speed.DropBefore(oldest_frame);
+      t.standing.DropBefore(oldest_frame);
       t.source_frame.DropBefore(oldest_frame);
       t.inverse_cursor = std::max(t.inverse_cursor, t.source_frame.begin());
     }
@@ -1175,6 +1183,7 @@ void Trim(State& s) {
   s.mixed_strength.DropBefore(keep_output);
   s.mixed_legs.DropBefore(keep_output);
   s.mixed_speed.DropBefore(keep_output);
+  s.mixed_standing.DropBefore(keep_output);
   s.decoded.DropBefore(keep_output);
   s.decoded_share.DropBefore(keep_output);
 }
@@ -1475,14 +1484,14 @@ std::size_t StreamStylizer::MemoryBytes() const {
   bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();
   for (const State::Layer& layer : s.layers)
     bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
-  bytes += (s.x.size() * 4 + s.distance.size() + s.output_at.size() + s.mixed_source.size() * 5) * sizeof(double);
+  bytes += (s.x.size() * 4 + s.distance.size() + s.output_at.size() + s.mixed_source.size() * 6) * sizeof(double);
   bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>) +
            s.standing.size() * sizeof(float);
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)
     bytes += sizeof(Track) + (t.latent.size() + t.coloured.size()) * latent_row +
-             (t.height.size() + t.source_frame.size()) * sizeof(double) +
+             (t.height.size() + t.speed.size() + t.standing.size() + t.source_frame.size()) * sizeof(double) +
              (t.patches.size() + t.seams.size()) * sizeof(PatchChoice);
   return bytes;
 }

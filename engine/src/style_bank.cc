@@ -61,7 +61,7 @@ int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) /
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
-                          whitened.size() + height.size() + speed.size() + arm_reach.size() + mean_pose.size() +
+                          whitened.size() + height.size() + speed.size() + standing.size() + arm_reach.size() + mean_pose.size() +
                           patch_norm.size()) +
          sizeof(int) * patch_start.size();
 }
@@ -110,6 +110,11 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
       bank.height.push_back(static_cast<float>(f->trajectory(i, kHeight)));
       bank.speed.push_back(static_cast<float>(std::hypot(f->trajectory(i, kForwardVelocity), f->trajectory(i, kLeftVelocity))));
     }
+  if (const FootJoints feet = FindFeet(layout); feet.ok()) {
+    // The mirror steps where the clip does (its lead is the clip's, negated).
+    bank.standing = StandingOfLead(FootLead(layout, feet, clip));
+    bank.standing.insert(bank.standing.end(), bank.standing.begin(), bank.standing.end());
+  }
   if (auto chains = FindArmChains(model); chains.ok()) {
     bank.arm_reach.resize(2 * clip.num_frames, kArmReachValues);
     bank.arm_reach << ArmReachOf(layout, *chains, features->pose), ArmReachOf(layout, *chains, mirrored->pose);
@@ -140,6 +145,9 @@ TensorFile StyleBankToTensorFile(const StyleBank& bank) {
                                std::vector<double>(bank.height.begin(), bank.height.end()));
   file.tensors["speed"] = F32({static_cast<std::int64_t>(bank.speed.size())},
                               std::vector<double>(bank.speed.begin(), bank.speed.end()));
+  if (!bank.standing.empty())
+    file.tensors["standing"] = F32({static_cast<std::int64_t>(bank.standing.size())},
+                                   std::vector<double>(bank.standing.begin(), bank.standing.end()));
   if (bank.arm_reach.rows() > 0) file.tensors["arm_reach"] = F32({bank.arm_reach.rows(), kArmReachValues}, Values(bank.arm_reach));
   if (bank.mean_pose.size() > 0) file.tensors["mean_pose"] = F32({bank.mean_pose.size()}, Values(bank.mean_pose));
   file.metadata["format"] = kFormat;
@@ -225,7 +233,11 @@ absl::StatusOr<StyleBank> StyleBankFromTensorFile(const TensorFile& file, const 
     if (auto s = expect(arm_reach, "arm_reach", {frames, kArmReachValues}); !s.ok()) return s;
     bank.arm_reach = matrix(*arm_reach, frames, kArmReachValues);
   }
-  if (const Tensor* mean_pose = tensor("mean_pose")) {  // optional too
+  if (const Tensor* standing = tensor("standing")) {  // optional too
+    if (auto s = expect(standing, "standing", {frames}); !s.ok()) return s;
+    bank.standing.assign(standing->values.begin(), standing->values.end());
+  }
+  if (const Tensor* mean_pose = tensor("mean_pose")) {
     if (mean_pose->shape.size() != 1) return error("mean_pose must have one dimension");
     bank.mean_pose = matrix(*mean_pose, 1, mean_pose->shape[0]);
   }

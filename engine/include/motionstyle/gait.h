@@ -31,6 +31,21 @@ double Cadence(const FeatureLayout& layout, const Clip& clip);
 // Frames can be read as they arrive (each value depends on its own frame only).
 std::vector<double> FootLead(const FeatureLayout& layout, const FootJoints& feet, const Clip& clip);
 
+// How much a frame stands (1: the feet do not step; 0: they step), from how far FootLead
+// moves (its maximum less its minimum) over the frames around it: fully standing below 10,
+// fully stepping from 30 (model units: cm on the bundled skeleton), a smoothstep between.
+// Over the half second before a frame and the encoder's reach after it, dataset-1's standing
+// gestures move it 0.1-5 cm, dataset-2's walks 65-140 cm (bench/RESULTS.md).
+double StandingOfLeadRange(double range);
+
+// Frames before (and, for a whole clip, after) a frame whose FootLead the standing rule reads:
+// half a second at 30 frames/s.
+constexpr int kStandingReachFrames = 15;
+
+// StandingOfLeadRange of every frame of a whole clip's FootLead values, each read over the
+// frames from kStandingReachFrames before it to as many after it (fewer at the ends).
+std::vector<float> StandingOfLead(const std::vector<double>& lead);
+
 // Cadence (as above) from FootLead's values of `count` consecutive frames at `frame_rate`.
 double CadenceOfFootLead(const double* lead, int count, double frame_rate);
 

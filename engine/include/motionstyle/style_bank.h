@@ -45,6 +45,11 @@ struct StyleBank {
   // Horizontal root speed per frame of `whitened` (length units per frame): the style's own
   // speed over ground, for RootMode::kStyleStride.
   std::vector<float> speed;
+  // How much each frame of `whitened` stands (gait.h StandingOfLead: 1 where the feet do not
+  // step). The standing term keeps a standing source's legs only where the style frames used
+  // step; a style clip that stands holds its legs in the style itself. Empty in banks saved
+  // before it existed: read as stepping.
+  std::vector<float> standing;
   // Per frame of `whitened`: where the hands are (arm_reach.h), for the converter's gesture
   // term. Empty in banks saved before it existed (version 1 files without the tensor): the
   // converter then keeps no gestures against this style.

@@ -78,11 +78,13 @@ struct ConverterOptions {
   // Standing, which a walking style clip has nothing like either: where the source's feet do
   // not step (their lead along the heading moves less than 10 cm over the half second before
   // a frame and the encoder's reach after it; fully stepping from 30 cm; walks move it
-  // 65-140 cm), the pelvis and the legs keep the source's motion plus the style's stance (the
-  // style clip's mean posture less the model's: StyleBank::mean_pose), with the source's
-  // root height; the spine makes up for the pelvis so the chest,
-  // arms and head stay the style's. A standing source's feet stay planted instead of walking
-  // on the spot, and a walk's first and last standing frames too (bench/RESULTS.md).
+  // 65-140 cm: gait.h StandingOfLeadRange) and the style frames used step (a style clip that
+  // stands holds its legs in the style already: StyleBank::standing), the pelvis and the
+  // legs keep the source's motion plus the style's stance (the style clip's mean posture less
+  // the model's: StyleBank::mean_pose), with the source's root height; the spine makes up
+  // for the pelvis so the chest, arms and head stay the style's. A standing source's feet
+  // stay planted instead of walking on the spot, and a walk's first and last standing frames
+  // too (bench/RESULTS.md).
   bool keep_standing = true;
   // Gaussian smoothing of the decoded rotations over time (standard deviation in frames),
   // weighted by the strength. The decoder adds jitter; 0 turns it off.
