@@ -18,7 +18,11 @@
 //
 //   MOTIONSTYLE_DATA=/work/shared/data build/bench/gesture_quality [--raise bye,byebye,guide,respond,call]
 //       [--wave bye,byebye] [--styles elderly_001,active_001] [--parts lower-body] [--rigid] [--no-gestures]
-//       [--gesture-near 0.4] [--gesture-far 0.75] [--verbose]
+//       [--gesture-near 0.4] [--gesture-far 0.75] [--verbose] [--oracle-stance]
+//
+// --oracle-stance, a diagnostic: in the standing table, each walking bank's mean posture is
+// replaced by the model's plus the style's real standing takes' mean less the normal takes'
+// (in-sample: how far the right posture alone would go on that measure, not a method).
 
 #include <algorithm>
 #include <cmath>
@@ -34,6 +38,7 @@
 
 #include "absl/strings/str_split.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/features.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig.h"
 #include "motionstyle/metrics.h"
@@ -135,18 +140,18 @@ int main(int argc, char** argv) {
   using namespace motionstyle;
   std::string raise = "bye,byebye,guide,respond,call", wave = "bye,byebye", styles = "elderly_001,active_001",
               parts = "lower-body";
-  bool rigid = false, no_gestures = false, verbose = false;
+  bool rigid = false, no_gestures = false, verbose = false, oracle_stance = false;
   double near = StylizeOptions().gesture_near, far = StylizeOptions().gesture_far;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     if (flag == "--help" || flag == "-h") {
       std::printf("usage: MOTIONSTYLE_DATA=DIR gesture_quality [--raise R] [--wave W] [--styles S] [--parts P]\n"
-                  "  [--gesture-near 0.4] [--gesture-far 0.75] [--rigid] [--no-gestures] [--verbose]\n"
+                  "  [--gesture-near 0.4] [--gesture-far 0.75] [--rigid] [--no-gestures] [--verbose] [--oracle-stance]\n"
                   "Issue 11's gestures against walking styles (bench/RESULTS.md).\n");
       return 0;
     }
-    if (flag == "--rigid" || flag == "--no-gestures" || flag == "--verbose") {
-      (flag == "--rigid" ? rigid : flag == "--verbose" ? verbose : no_gestures) = true;
+    if (flag == "--rigid" || flag == "--no-gestures" || flag == "--verbose" || flag == "--oracle-stance") {
+      (flag == "--rigid" ? rigid : flag == "--verbose" ? verbose : flag == "--oracle-stance" ? oracle_stance : no_gestures) = true;
       continue;
     }
     if (i + 1 >= argc) Die(flag + " needs a value");
@@ -157,7 +162,7 @@ int main(int argc, char** argv) {
     else if (flag == "--parts") parts = argv[i];
     else if (flag == "--gesture-near") near = std::atof(argv[i]);
     else if (flag == "--gesture-far") far = std::atof(argv[i]);
-    else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --gesture-near, --gesture-far, --rigid, --no-gestures, --verbose)");
+    else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --gesture-near, --gesture-far, --rigid, --no-gestures, --verbose, --oracle-stance)");
   }
   const char* env = std::getenv("MOTIONSTYLE_DATA");
   const std::string data = env ? env : "../shared/data";
@@ -294,6 +299,19 @@ int main(int argc, char** argv) {
       return OrDie(BuildStyleReference(model.layout, reference, standing_neutral, lower), "standing reference");
     };
     const StyleReference ref = reference_of(-1);
+    if (oracle_stance) {
+      auto mean_of = [&](const std::vector<Clip>& clips) {
+        Eigen::RowVectorXf sum = Eigen::RowVectorXf::Zero(model.layout.pose_dim());
+        double frames = 0;
+        for (const Clip& c : clips) {
+          const Features f = OrDie(ToFeatures(model.layout, c), "features");
+          sum += f.pose.colwise().sum();
+          frames += f.pose.rows();
+        }
+        return (sum / frames).eval();
+      };
+      banks[b].mean_pose = model.normalisation.mean.transpose() + mean_of(real) - mean_of(standing_normal);
+    }
     double sum[4] = {0, 0, 0, 0};
     int count[4] = {0, 0, 0, 0};
     auto add = [&](int column, const StyleReference& r, const Clip& clip) {
