@@ -150,8 +150,10 @@ int main(int argc, char** argv) {
                   "Issue 11's gestures against walking styles (bench/RESULTS.md).\n");
       return 0;
     }
-    if (flag == "--rigid" || flag == "--no-gestures" || flag == "--verbose" || flag == "--oracle-stance") {
-      (flag == "--rigid" ? rigid : flag == "--verbose" ? verbose : flag == "--oracle-stance" ? oracle_stance : no_gestures) = true;
+    const std::map<std::string, bool*> switches = {
+        {"--rigid", &rigid}, {"--no-gestures", &no_gestures}, {"--verbose", &verbose}, {"--oracle-stance", &oracle_stance}};
+    if (const auto it = switches.find(flag); it != switches.end()) {
+      *it->second = true;
       continue;
     }
     if (i + 1 >= argc) Die(flag + " needs a value");

@@ -858,8 +858,9 @@ void Mix(State& s) {
     // spot), the standing term keeps the source's legs (KeepStanding) and its root's height
     // and stride; where the style frames stand too, their legs already stand in the style.
     double style_standing = 0;
-    for (long i = 0; i < n; ++i)
-      if (!gait.weights.empty()) style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
+    if (!gait.weights.empty())
+      for (long i = 0; i < n; ++i)
+        style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
     const double keep = StandingAt(s, source) * (1 - style_standing);
     // The styles' strength on the root's height and stride.
     const double e = a * gait.share * (1 - keep);

@@ -112,8 +112,9 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
     }
   if (const FootJoints feet = FindFeet(layout); feet.ok()) {
     // The mirror steps where the clip does (its lead is the clip's, negated).
-    bank.standing = StandingOfLead(FootLead(layout, feet, clip));
-    bank.standing.insert(bank.standing.end(), bank.standing.begin(), bank.standing.end());
+    const std::vector<float> standing = StandingOfLead(FootLead(layout, feet, clip));
+    bank.standing = standing;
+    bank.standing.insert(bank.standing.end(), standing.begin(), standing.end());
   }
   if (auto chains = FindArmChains(model); chains.ok()) {
     bank.arm_reach.resize(2 * clip.num_frames, kArmReachValues);
