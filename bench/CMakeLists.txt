@@ -9,13 +9,14 @@ endforeach()
 # Figures that are measured, not timed (a plain program, no Google Benchmark): how much of
 # the style the offline and the streamed converter keep, by the style distance (style_distance.h).
 # It reads turns with the tests' pose-only turn classifier, so it is built with the tests.
+# Issue 11's gesture figures (raised hands and waves under a walking style), measured too.
+# Both read the dataset's takes through the tests' support library (test_data.h).
 if(TARGET motionstyle_test_support)
   add_executable(style_quality ${CMAKE_CURRENT_SOURCE_DIR}/style_quality.cc)
   target_link_libraries(style_quality PRIVATE motionstyle_engine motionstyle_test_support)
+  add_executable(gesture_quality ${CMAKE_CURRENT_SOURCE_DIR}/gesture_quality.cc)
+  target_link_libraries(gesture_quality PRIVATE motionstyle_engine motionstyle_test_support)
 endif()
-# Issue 11's gesture figures (raised hands and waves under a walking style), measured too.
-add_executable(gesture_quality ${CMAKE_CURRENT_SOURCE_DIR}/gesture_quality.cc)
-target_link_libraries(gesture_quality PRIVATE motionstyle_engine)
 # The server program under churn, from client processes, watched through its metrics; a
 # bounded run is a test, the 10-minute one is recorded in RESULTS.md.
 if(TARGET motionstyle_server_fixture AND TARGET motionstyle_client)

@@ -44,37 +44,15 @@
 #include "motionstyle/metrics.h"
 #include "motionstyle/style_distance.h"
 #include "motionstyle/stylizer.h"
+#include "quality_support.h"
+#include "test_data.h"
 
 namespace motionstyle {
 namespace {
 
-[[noreturn]] void Die(const std::string& message) {
-  std::fprintf(stderr, "gesture_quality: %s\n", message.c_str());
-  std::exit(1);
-}
-
-template <typename T>
-T OrDie(absl::StatusOr<T> value, const std::string& what) {
-  if (!value.ok()) Die(what + ": " + std::string(value.status().message()));
-  return *std::move(value);
-}
-
-Clip Read(const std::string& path) { return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path); }
-
-// The takes in `dir` whose names start with `prefix` ("dataset-1_bye_": every style of a
-// kind), sorted, without take ids that are multiples of 5.
-std::vector<std::string> Takes(const std::string& dir, const std::string& prefix) {
-  std::vector<std::string> files;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string name = e.path().stem().string();
-    if (name.rfind(prefix, 0) != 0) continue;
-    if (std::atoi(name.substr(name.rfind('_') + 1).c_str()) % 5 == 0) continue;
-    files.push_back(e.path().string());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
+using bench::Die;
+using bench::OrDie;
+Clip Read(const std::string& path) { return bench::ReadClipOrDie(path); }
 
 struct Joints {
   int head, chest, left_hand, right_hand;
@@ -166,10 +144,8 @@ int main(int argc, char** argv) {
     else if (flag == "--gesture-far") far = std::atof(argv[i]);
     else Die("unknown flag " + flag + " (--raise, --wave, --styles, --parts, --gesture-near, --gesture-far, --rigid, --no-gestures, --verbose, --oracle-stance)");
   }
-  const char* env = std::getenv("MOTIONSTYLE_DATA");
-  const std::string data = env ? env : "../shared/data";
-  const std::string d1 = data + "/bandai/dataset-1", d2 = data + "/bandai/dataset-2";
-  if (!std::filesystem::is_directory(d1)) Die("no dataset-1 under " + data + ": set MOTIONSTYLE_DATA");
+  if (!testing::HaveRealData()) Die("no bandai data under " + testing::DataDir() + ": set MOTIONSTYLE_DATA");
+  const std::string d2 = testing::DataDir() + "/bandai/dataset-2";
   const Model model = OrDie(LoadModel(DefaultModelPath()), "model");
   const Rig rig = OrDie(ModelRig(model), "rig");
   const Joints joints{rig.joint(Role::kHead), rig.joint(Role::kChest), rig.joint(Role::kLeftHand),
@@ -191,7 +167,7 @@ int main(int argc, char** argv) {
   for (int is_wave = 0; is_wave < 2; ++is_wave)
     for (const std::string& kind : List(is_wave ? wave : raise)) {
       int takes = 0, gestures = 0, pairs = 0, kept_whole = 0, kept_parts = 0;
-      for (const std::string& path : Takes(d1, "dataset-1_" + kind + "_")) {
+      for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + kind + "_")) {
         const Clip source = Read(path);
         ++takes;
         int waving = -1;  // the source's waving hand, measured in the outputs too
@@ -225,7 +201,7 @@ int main(int argc, char** argv) {
   const BodyMask legs = OrDie(MakeBodyMask(model, "lower-body"), "lower-body");
   for (int j = 0; j < model.layout.skeleton.num_joints(); ++j)
     if (legs.at(j) > 0) lower.joints.push_back(j);
-  const std::vector<std::string> normal = Takes(d2, "dataset-2_walk_normal_");
+  const std::vector<std::string> normal = testing::RealTakes("dataset-2", "dataset-2_walk_normal_");
   if (normal.size() < 20) Die("fewer than 20 normal walks under " + d2);
   std::vector<Clip> neutral_clips, walks;
   for (std::size_t i = 0; i < 20; ++i) (i < 10 ? neutral_clips : walks).push_back(Read(normal[i]));
@@ -237,7 +213,7 @@ int main(int argc, char** argv) {
   for (std::size_t b = 0; b < banks.size(); ++b) {
     const std::string style_name = bank_names[b].substr(0, bank_names[b].find('_'));
     std::vector<Clip> real;
-    for (const std::string& path : Takes(d2, "dataset-2_walk_" + style_name + "_"))
+    for (const std::string& path : testing::RealTakes("dataset-2", "dataset-2_walk_" + style_name + "_"))
       if (path.find(bank_names[b]) == std::string::npos) real.push_back(Read(path));  // not the style clip
     std::vector<const Clip*> reference;
     for (const Clip& c : real) reference.push_back(&c);
@@ -281,7 +257,7 @@ int main(int argc, char** argv) {
                                                              {"masculine", "masculinity"}, {"youthful", "childish"}};
   std::vector<Clip> standing_normal;
   for (const std::string& g : standing)
-    for (const std::string& path : Takes(d1, "dataset-1_" + g + "_normal_")) standing_normal.push_back(Read(path));
+    for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + g + "_normal_")) standing_normal.push_back(Read(path));
   std::vector<const Clip*> standing_neutral;
   for (const Clip& c : standing_normal) standing_neutral.push_back(&c);
   std::printf("\nlower-body style distance against real standing gestures of the style (%zu normal takes of "
@@ -293,7 +269,7 @@ int main(int argc, char** argv) {
     if (style == dataset1_style.end()) continue;
     std::vector<Clip> real;
     for (const std::string& g : standing)
-      for (const std::string& path : Takes(d1, "dataset-1_" + g + "_" + style->second + "_")) real.push_back(Read(path));
+      for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + g + "_" + style->second + "_")) real.push_back(Read(path));
     auto reference_of = [&](int left_out) {
       std::vector<const Clip*> reference;
       for (std::size_t i = 0; i < real.size(); ++i)

@@ -43,6 +43,8 @@
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/style_distance.h"
 #include "motionstyle/stylizer.h"
+#include "quality_support.h"
+#include "test_data.h"
 #include "turn_classifier.h"
 
 namespace motionstyle {
@@ -51,40 +53,13 @@ namespace {
 const char* const kStyles[] = {"active", "elderly", "exhausted", "feminine", "masculine", "youthful"};
 constexpr int kNumStyles = 6;
 
-[[noreturn]] void Die(const std::string& message) {
-  std::fprintf(stderr, "style_quality: %s\n", message.c_str());
-  std::exit(1);
-}
+using bench::Die;
+using bench::OrDie;
+Clip Read(const std::string& path) { return bench::ReadClipOrDie(path); }
 
-template <typename T>
-T OrDie(absl::StatusOr<T> value, const std::string& what) {
-  if (!value.ok()) Die(what + ": " + std::string(value.status().message()));
-  return *std::move(value);
-}
-
-// The take id of "dataset-2_walk_active_012.bvh": 12.
-int TakeId(const std::string& path) {
-  const std::string stem = std::filesystem::path(path).stem().string();
-  return std::atoi(stem.substr(stem.rfind('_') + 1).c_str());
-}
-
-// dataset-2 takes of `content` ("walk", "walk-turn-left", ...) and `style`, sorted by name,
-// without take ids that are multiples of 5.
-std::vector<std::string> Takes(const std::string& dir, const std::string& content, const std::string& style) {
-  std::vector<std::string> files;
-  std::error_code ec;
-  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string name = e.path().filename().string();
-    if (name.rfind("dataset-2_" + content + "_" + style + "_", 0) == 0 && e.path().extension() == ".bvh" &&
-        TakeId(name) % 5 != 0)
-      files.push_back(e.path().string());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
-Clip Read(const std::string& path) {
-  return OrDie(ClipFromBvh(OrDie(ReadBvhFile(path), path)), path);
+// dataset-2 takes of `content` ("walk", "walk-turn-left", ...) and `style`, sorted by name.
+std::vector<std::string> Takes(const std::string& content, const std::string& style) {
+  return testing::RealTakes("dataset-2", "dataset-2_" + content + "_" + style + "_");
 }
 
 // `source` through a stream of `style` with these options, in 8-frame messages.
@@ -192,12 +167,11 @@ int main(int argc, char** argv) {
   omp_set_num_threads(1);
   Eigen::setNbThreads(1);
   const auto start = std::chrono::steady_clock::now();
-  const char* env = std::getenv("MOTIONSTYLE_DATA");
-  const std::string dir = std::string(env && *env ? env : "../shared/data") + "/bandai/dataset-2";
+  const std::string dir = testing::DataDir() + "/bandai/dataset-2";
   const Model model = OrDie(LoadModel(DefaultModelPath()), "default model");
   const FeatureLayout& layout = model.layout;
 
-  const std::vector<std::string> normal_files = Takes(dir, "walk", "normal");
+  const std::vector<std::string> normal_files = Takes("walk", "normal");
   if (static_cast<int>(normal_files.size()) < num_sources)
     Die("fewer than " + std::to_string(num_sources) + " normal walks under " + dir + ": set MOTIONSTYLE_DATA");
   std::vector<Clip> sources;
@@ -214,7 +188,7 @@ int main(int argc, char** argv) {
   };
   std::vector<StyleSet> sets(kNumStyles);
   for (int s = 0; s < kNumStyles; ++s) {
-    const std::vector<std::string> files = Takes(dir, "walk", kStyles[s]);
+    const std::vector<std::string> files = Takes("walk", kStyles[s]);
     if (static_cast<int>(files.size()) < styles_per + held_out + 2) Die(std::string("too few walks of ") + kStyles[s]);
     StyleSet& set = sets[s];
     for (std::size_t i = 0; i < files.size(); ++i) {
@@ -357,10 +331,10 @@ int main(int argc, char** argv) {
   std::vector<Clip> fit_turns, fit_straight, test_turns, straight_styles;
   for (const char* style : kTurnStyles) {
     for (const char* content : {"walk-turn-left", "walk-turn-right"}) {
-      const std::vector<std::string> files = Takes(dir, content, style);
+      const std::vector<std::string> files = Takes(content, style);
       for (std::size_t i = 0; i < files.size() && i < 12; ++i) (i % 2 == 0 ? fit_turns : test_turns).push_back(Read(files[i]));
     }
-    const std::vector<std::string> walks = Takes(dir, "walk", style);
+    const std::vector<std::string> walks = Takes("walk", style);
     for (std::size_t i = 0; i < walks.size() && i < 12; i += 2) fit_straight.push_back(Read(walks[i]));
     straight_styles.push_back(Read(walks[1]));
   }

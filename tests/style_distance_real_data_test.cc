@@ -21,16 +21,11 @@ const char* const kStyles[] = {"active", "elderly", "exhausted", "feminine", "ma
 constexpr int kNumStyles = 6;
 constexpr int kHeldOut = 3;  // the last takes of each style: in no reference
 
-// dataset-2's straight walks of `style`, sorted by name (take ids that are multiples of 5
-// are not in the data; skipped here too).
+// dataset-2's straight walks of `style`, sorted by name.
 std::vector<Clip> Walks(const std::string& style) {
   std::vector<Clip> clips;
-  for (const std::string& path : testing::RealBvhFiles("dataset-2")) {
-    const std::string name = std::filesystem::path(path).stem().string();
-    if (name.rfind("dataset-2_walk_" + style + "_", 0) != 0) continue;
-    if (std::stoi(name.substr(name.rfind('_') + 1)) % 5 == 0) continue;
+  for (const std::string& path : testing::RealTakes("dataset-2", "dataset-2_walk_" + style + "_"))
     clips.push_back(testing::ReadTestClip(path));
-  }
   return clips;
 }
 

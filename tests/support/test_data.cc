@@ -35,6 +35,17 @@ std::vector<std::string> BvhFilesIn(const std::string& folder) {
 
 std::vector<std::string> RealBvhFiles(const std::string& subfolder) { return BvhFilesIn(DataDir() + "/bandai/" + subfolder); }
 
+std::vector<std::string> RealTakes(const std::string& subfolder, const std::string& prefix) {
+  std::vector<std::string> takes;
+  for (const std::string& path : RealBvhFiles(subfolder)) {
+    const std::string name = std::filesystem::path(path).stem().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    if (std::atoi(name.substr(name.rfind('_') + 1).c_str()) % 5 == 0) continue;
+    takes.push_back(path);
+  }
+  return takes;
+}
+
 std::vector<std::string> RigBvhFiles() { return BvhFilesIn(DataDir() + "/rigs"); }
 
 const Model& BundledModel() {

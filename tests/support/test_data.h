@@ -18,6 +18,11 @@ bool HaveRealData();
 // Every *.bvh file below DataDir()/bandai/<subfolder>, sorted by name.
 std::vector<std::string> RealBvhFiles(const std::string& subfolder);
 
+// RealBvhFiles(subfolder) whose names start with `prefix` ("dataset-2_walk_elderly_"),
+// without held-out takes: take ids that are multiples of 5 are kept out of the data for
+// independent evaluation, and never looked for.
+std::vector<std::string> RealTakes(const std::string& subfolder, const std::string& prefix);
+
 // The bundled default model, loaded once per process; throws when it cannot be read.
 const Model& BundledModel();
 
