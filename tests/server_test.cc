@@ -892,8 +892,8 @@ TEST(ServerStoreTest, ARestartKeepsTheStyles) {
 }
 
 // A style stored by an earlier version, without the hands the gesture term reads and the
-// mean posture the standing term reads, is still served, and registering its clip again
-// stores it with them.
+// mean posture and standing frames the standing term reads, is still served, and registering
+// its clip again stores it with them.
 TEST(ServerStoreTest, RegisteringAnOldStyleAgainAddsTheHandsAndThePosture) {
   TempDir dir("old-bank");
   server::ServerConfig config;
