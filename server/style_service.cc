@@ -297,11 +297,9 @@ Status StyleServiceImpl::DoRegisterStyle(const v1::RegisterStyleRequest& request
 
   const std::string id = StyleIdOf(model_.id, *clip);
   std::shared_ptr<const StoredStyle> existing = store_->Get(id);
-  // A bank stored by an earlier version without the hands, the standing frames or the mean
-  // posture (style_bank.h arm_reach, standing, mean_pose) is built again, so registering its
-  // clip again brings the gesture and standing terms to it.
-  const auto outdated = [](const StyleBank& b) { return b.arm_reach.rows() == 0 || b.standing.empty() || b.mean_pose.size() == 0; };
-  if (existing != nullptr && outdated(existing->bank)) existing = nullptr;
+  // A bank stored by an earlier version (style_bank.h StyleBankIsCurrent) is built again, so
+  // registering its clip again brings the gesture and standing terms to it.
+  if (existing != nullptr && !StyleBankIsCurrent(model_, existing->bank)) existing = nullptr;
   if (existing != nullptr && (request.name().empty() || request.name() == existing->name)) {
     FillStyleInfo(*store_->Describe(id), response);
     return Status::OK;

@@ -408,6 +408,32 @@ TEST(StyleBankFile, SurvivesSaveAndLoadWithIdenticalOutput) {
   EXPECT_EQ(different, 0);
 }
 
+// A bank missing a table its model can fill (as banks saved by earlier versions are) is not
+// current; one missing only what its model cannot fill is: a model whose skeleton has no
+// mirrored feet builds banks without standing frames, and a server must not rebuild those at
+// every registration.
+TEST(StyleBank, IsCurrentUnlessATableItsModelFillsIsMissing) {
+  const StyleBank bank = Bank(Walk(2.2));
+  EXPECT_TRUE(StyleBankIsCurrent(TestModel(), bank));
+  StyleBank old = bank;
+  old.standing.clear();
+  EXPECT_FALSE(StyleBankIsCurrent(TestModel(), old));
+  old = bank;
+  old.arm_reach.resize(0, old.arm_reach.cols());
+  EXPECT_FALSE(StyleBankIsCurrent(TestModel(), old));
+  old = bank;
+  old.mean_pose.resize(0);
+  EXPECT_FALSE(StyleBankIsCurrent(TestModel(), old));
+
+  Model no_feet = TestModel();  // no joint has a mirror partner: FindFeet finds none
+  for (int j = 0; j < no_feet.layout.skeleton.num_joints(); ++j) no_feet.layout.mirror_partner[j] = j;
+  ASSERT_FALSE(FindFeet(no_feet.layout).ok());
+  auto without = BuildStyleBank(no_feet, Walk(2.2));
+  ASSERT_TRUE(without.ok()) << without.status();
+  EXPECT_TRUE(without->standing.empty());
+  EXPECT_TRUE(StyleBankIsCurrent(no_feet, *without));
+}
+
 TEST(StyleBankFile, CorruptedFileIsRefused) {
   const StyleBank bank = Bank(Walk(2.2));
   const std::string path = TempPath("corrupt");

@@ -125,6 +125,13 @@ absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, 
   return bank;
 }
 
+bool StyleBankIsCurrent(const Model& model, const StyleBank& bank) {
+  // The tables BuildStyleBank fills, under the conditions it fills them.
+  if (bank.standing.empty() && FindFeet(model.layout).ok()) return false;
+  if (bank.arm_reach.rows() == 0 && FindArmChains(model).ok()) return false;
+  return bank.mean_pose.size() > 0;
+}
+
 StyleBank WithPatchFrames(const StyleBank& bank, int patch_frames) {
   StyleBank out = bank;
   out.patch_frames = std::min(patch_frames, bank.clip_frames);

@@ -77,6 +77,13 @@ struct StyleBank {
 // model's rate) is shorter than one patch.
 absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames = 0);
 
+// Whether `bank` has every table BuildStyleBank gives on `model` today: the hands where the
+// model has arms (arm_reach), the standing frames where it has mirrored feet (standing), the
+// mean posture. False for a bank built by an earlier version, which a caller that still has
+// the clip builds again to give it the gesture and standing terms; true for a bank that
+// lacks a table only because the model has nothing to fill it with.
+bool StyleBankIsCurrent(const Model& model, const StyleBank& bank);
+
 // The content address of a style clip: "sty_" + 16 lowercase hex digits, the FNV-1a 64-bit
 // hash of the model id, the joint and frame counts and every frame's rotations (sign chosen
 // with w >= 0) and translations quantised to 1e-6. `canonical` is CanonicalClip()'s
