@@ -50,6 +50,29 @@ void BM_EulerFromQuatNear(benchmark::State& state) {
 }
 BENCHMARK(BM_EulerFromQuatNear)->Arg(4);  // ZXY, the bundled data's order
 
+// A frame of the bundled skeleton's 26 joints (ZXY), near the previous frame's angles, as the
+// wire encoder and the BVH writer convert it: one at a time (0) or batched (1,
+// EulerFromQuats). Items are joints.
+void BM_EulerFromQuatsFrame(benchmark::State& state) {
+  constexpr int kJoints = 26;
+  const std::vector<Quat> rotations = RandomRotations();
+  const std::vector<EulerOrder> orders(kJoints, kOrders[4]);
+  std::vector<Vec3> angles(kJoints, Vec3(0.1, -0.2, 0.3));
+  std::size_t i = 0;
+  for (auto _ : state) {
+    const Quat* frame = rotations.data() + i;
+    if (state.range(0) == 1) {
+      EulerFromQuats(kJoints, frame, orders.data(), angles.data(), angles.data());
+    } else {
+      for (int j = 0; j < kJoints; ++j) angles[j] = EulerFromQuat(frame[j], orders[j], angles[j]);
+    }
+    benchmark::DoNotOptimize(angles.data());
+    i = (i + kJoints) % (rotations.size() - kJoints);
+  }
+  state.SetItemsProcessed(state.iterations() * kJoints);
+}
+BENCHMARK(BM_EulerFromQuatsFrame)->Arg(0)->Arg(1);
+
 void BM_QuatFromEuler(benchmark::State& state) {
   std::vector<Vec3> angles;
   for (const Quat& q : RandomRotations()) angles.push_back(EulerFromQuat(q, kOrders[4]));

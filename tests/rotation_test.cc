@@ -285,6 +285,32 @@ TEST(RotationTest, ContinuousExpMapsAlongFramesIsContinuousExpMapOneAtATime) {
   }
 }
 
+TEST(RotationTest, EulerFromQuatsIsEulerFromQuatOneAtATime) {
+  // A frame's joints in mixed orders, with and without `near` (in place, as the BVH writer
+  // calls it), gimbal lock among them: the batched form (eight rotations' atan2s to a vector
+  // call) must give exactly the one-at-a-time values, whatever the count and lane.
+  std::mt19937 random(11);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  const int kMost = 27;
+  std::vector<Quat> q;
+  std::vector<EulerOrder> orders;
+  std::vector<Vec3> near;
+  for (int i = 0; i < kMost; ++i) {
+    orders.push_back(AllOrders()[i % AllOrders().size()].order);
+    q.push_back(i == 5 ? QuatFromEuler(Vec3(0.4, kPi / 2, -0.7), orders.back()) : RandomQuat(random));
+    near.push_back(EulerFromQuat(q.back(), orders.back()) + Vec3(noise(random), noise(random), 2 * kPi + noise(random)));
+  }
+  for (int count : {0, 1, 2, 3, 7, 8, 9, 16, 17, kMost}) {
+    std::vector<Vec3> canonical(count), continuous(near.begin(), near.begin() + count);
+    EulerFromQuats(count, q.data(), orders.data(), nullptr, canonical.data());
+    EulerFromQuats(count, q.data(), orders.data(), continuous.data(), continuous.data());
+    for (int i = 0; i < count; ++i) {
+      ASSERT_EQ(canonical[i], EulerFromQuat(q[i], orders[i])) << "rotation " << i << " of " << count;
+      ASSERT_EQ(continuous[i], EulerFromQuat(q[i], orders[i], near[i])) << "rotation " << i << " of " << count;
+    }
+  }
+}
+
 TEST(RotationTest, QuatCloseToPicksTheNearerSign) {
   const Quat q = QuatFromAxisAngle(Vec3::UnitY(), 0.4);
   const Quat minus(-q.coeffs());

@@ -272,6 +272,7 @@ ChannelPlan::ChannelPlan(const Bvh& layout) {
     const std::vector<int> axes = RotationAxes(joint);
     j.rotates = !axes.empty();
     if (axes.size() == 3) j.order = {axes[0], axes[1], axes[2]};
+    orders_.push_back(j.order);
     for (Channel c : joint.channels)
       if (!IsRotation(c)) j.positioned[Axis(c)] = true;
   }
@@ -298,6 +299,9 @@ void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* r
 
 absl::Status ChannelPlan::EncodeFrame(const Quat* rotations, const Vec3* translations, const Vec3* offsets, int frame,
                                       bool continuous, Vec3* angles, double* values) const {
+  // Euler angles follow the previous frame's, so each curve stays continuous: every joint's at
+  // once (the atan2s batched; a joint without rotation channels gets angles it never writes).
+  EulerFromQuats(static_cast<int>(joints_.size()), rotations, orders_.data(), continuous ? angles : nullptr, angles);
   for (std::size_t j = 0; j < joints_.size(); ++j) {
     const Joint& joint = joints_[j];
     // The layout has no channel for some of the joint's motion: refuse if the frame moves it there.
@@ -314,9 +318,6 @@ absl::Status ChannelPlan::EncodeFrame(const Quat* rotations, const Vec3* transla
             "position channel in the layout but moves ", moved, " from its offset in frame ", frame));
       }
     }
-    // Euler angles follow the previous frame's, so each curve stays continuous.
-    if (joint.rotates)
-      angles[j] = continuous ? EulerFromQuat(rotations[j], joint.order, angles[j]) : EulerFromQuat(rotations[j], joint.order);
     int rotation_index = 0;
     for (std::size_t c = 0; c < joint.channels.size(); ++c) {
       const Channel channel = joint.channels[c];

@@ -1,12 +1,34 @@
 #include "motionstyle/rotation.h"
 
+#include <algorithm>
 #include <array>
 #include <cassert>
 #include <cmath>
 
 #if defined(__SSE2__)
-#include <emmintrin.h>
+#include <immintrin.h>
 #include <sleef.h>
+#endif
+
+// With GCC on x86-64 the batched atan2 (Atan2Many) is compiled for AVX-512 and AVX2 as well,
+// and the widest the CPU has is chosen at run time, as the row product does; elsewhere the
+// build's own target. SLEEF's header declares its wide functions only for builds that target
+// them, so the two used here are declared as it would for the run-time choice (CONST, its
+// macro: a const return type in C++).
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
+#define MOTIONSTYLE_ATAN2_DISPATCH 1
+#if !defined(__AVX512F__)
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+extern "C" CONST __m512d Sleef_atan2d8_u10avx512f(__m512d, __m512d);
+#pragma GCC pop_options
+#endif
+#if !defined(__AVX__)
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+extern "C" CONST __m256d Sleef_atan2d4_u10avx2(__m256d, __m256d);
+#pragma GCC pop_options
+#endif
 #endif
 
 namespace motionstyle {
@@ -47,9 +69,14 @@ double WrapNear(double angle, double target) {
   return angle + kTwoPi * std::round(gap / kTwoPi);
 }
 
-// atan2(y[n], x[n]) for two and for three pairs at once. On x86-64, SLEEF's vectorised atan2
-// (1.0 ULP, as glibc's): one call of two lanes costs what one glibc atan2 does (bench/RESULTS.md,
-// "Capacity: Euler angles and exp maps two to a vector call"). Elsewhere the C library's.
+// atan2(y[n], x[n]) for two pairs at once, for three, and for any number (Atan2Many). On
+// x86-64, SLEEF's vectorised atan2 (1.0 ULP, as glibc's): one call of two lanes costs what one
+// glibc atan2 does (bench/RESULTS.md, "Capacity: Euler angles and exp maps two to a vector
+// call"), a value in a call of eight lanes (AVX-512) 0.4x a value in one of two. SLEEF's paths
+// with FMA (2 lanes on AVX2, 4, 8) give a value the same bits whatever the other lanes hold
+// (checked over a million pairs: bench/RESULTS.md, "A frame's Euler angles batched"), so a
+// joint's angles do not depend on what they were batched with; a CPU without AVX2 takes the
+// two-lane path for both. Elsewhere the C library's.
 std::array<double, 2> Atan2Of2(const std::array<double, 2>& y, const std::array<double, 2>& x) {
   std::array<double, 2> out;
 #if defined(__SSE2__)
@@ -58,6 +85,52 @@ std::array<double, 2> Atan2Of2(const std::array<double, 2>& y, const std::array<
   for (int n = 0; n < 2; ++n) out[n] = std::atan2(y[n], x[n]);
 #endif
   return out;
+}
+
+void Atan2ManyByTwo(int n, const double* y, const double* x, double* out) {
+  for (int i = 0; i < n; i += 2) {
+    const bool pair = i + 1 < n;
+    const std::array<double, 2> two = Atan2Of2({y[i], pair ? y[i + 1] : 0.0}, {x[i], pair ? x[i + 1] : 1.0});
+    out[i] = two[0];
+    if (pair) out[i + 1] = two[1];
+  }
+}
+
+#if defined(MOTIONSTYLE_ATAN2_DISPATCH)
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+void Atan2ManyAvx512(int n, const double* y, const double* x, double* out) {
+  int i = 0;
+  for (; i + 8 <= n; i += 8) _mm512_storeu_pd(out + i, Sleef_atan2d8_u10avx512f(_mm512_loadu_pd(y + i), _mm512_loadu_pd(x + i)));
+  if (i < n) {  // the rest in masked lanes, atan2(0, 1) in the unused ones
+    const __mmask8 rest = static_cast<__mmask8>((1u << (n - i)) - 1);
+    const __m512d v = Sleef_atan2d8_u10avx512f(_mm512_maskz_loadu_pd(rest, y + i),
+                                               _mm512_mask_loadu_pd(_mm512_set1_pd(1.0), rest, x + i));
+    _mm512_mask_storeu_pd(out + i, rest, v);
+  }
+}
+#pragma GCC pop_options
+
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+void Atan2ManyAvx2(int n, const double* y, const double* x, double* out) {
+  int i = 0;
+  for (; i + 4 <= n; i += 4) _mm256_storeu_pd(out + i, Sleef_atan2d4_u10avx2(_mm256_loadu_pd(y + i), _mm256_loadu_pd(x + i)));
+  if (i < n) Atan2ManyByTwo(n - i, y + i, x + i, out + i);
+}
+#pragma GCC pop_options
+#endif
+
+// Chosen per call, a load and a test of what libgcc's start-up detection found
+// (__builtin_cpu_supports needs no init outside constructors); the two-lane calls go through
+// SLEEF's own dispatch (Sleef_atan2d2_u10), which takes its AVX2 + FMA path on the CPUs that
+// have it, so a value's bits are the same on both.
+void Atan2Many(int n, const double* y, const double* x, double* out) {
+#if defined(MOTIONSTYLE_ATAN2_DISPATCH)
+  if (__builtin_cpu_supports("avx512f")) return Atan2ManyAvx512(n, y, x, out);
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Atan2ManyAvx2(n, y, x, out);
+#endif
+  Atan2ManyByTwo(n, y, x, out);
 }
 
 std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<double, 3>& x) {
@@ -69,9 +142,17 @@ std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<
 // The canonical decomposition: outer angles in [-pi, pi], middle angle in [-pi/2, pi/2].
 // Following Mike Day's "Euler angles from a rotation matrix": take the first angle from the
 // matrix, then the last from the matrix with the first undone, which stays exact near gimbal
-// lock where both formulas for the first angle's sine and cosine go to zero. `cos_middle`,
-// when given, gets the middle angle's cosine (as computed, without trigonometry).
-Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order, double* cos_middle = nullptr) {
+// lock where both formulas for the first angle's sine and cosine go to zero. The three angles
+// (first, middle, last) are atan2(y[n], x[n]); `cos_middle` is the middle angle's cosine (as
+// computed, without trigonometry).
+struct EulerArguments {
+  std::array<double, 3> y, x;
+  double cos_middle;
+};
+
+// Inlined into each caller, as the one function it replaced was (out of line the single
+// conversion was 18 % slower: bench/RESULTS.md, "A frame's Euler angles batched").
+[[gnu::always_inline]] inline EulerArguments CanonicalEulerArguments(const Quat& q, const EulerOrder& order) {
   const int i = order[0], j = order[1], k = order[2];
   const double s = Parity(order);
   const Eigen::Matrix3d m = q.normalized().toRotationMatrix();
@@ -79,13 +160,15 @@ Vec3 CanonicalEuler(const Quat& q, const EulerOrder& order, double* cos_middle =
   // The entries of a rotation matrix are within [-1, 1], so the plain square roots cannot
   // overflow or underflow where hypot would have to guard against it.
   const double middle_cos = std::sqrt(m(i, i) * m(i, i) + m(i, j) * m(i, j));
-  if (cos_middle) *cos_middle = middle_cos;
   // Row j of Ri(-first) m, with first's sine and cosine read off y and x (no trigonometry):
   // Ri(-first) has cos(first) at (j, j) and (k, k), s sin(first) at (j, k).
   const double r = std::sqrt(x * x + y * y), c1 = r > 0 ? x / r : 1.0, s1 = r > 0 ? y / r : 0.0;
   const double rest_ji = c1 * m(j, i) + s * s1 * m(k, i), rest_jj = c1 * m(j, j) + s * s1 * m(k, j);
-  // The three angles: first, middle and last.
-  const std::array<double, 3> angles = Atan2Of3({y, s * m(i, k), s * rest_ji}, {x, middle_cos, rest_jj});
+  return {{y, s * m(i, k), s * rest_ji}, {x, middle_cos, rest_jj}, middle_cos};
+}
+
+Vec3 CanonicalEuler(const EulerArguments& a) {
+  const std::array<double, 3> angles = Atan2Of3(a.y, a.x);
   return Vec3(angles[0], angles[1], angles[2]);
 }
 
@@ -104,6 +187,18 @@ Vec3 WrapEachNear(const Vec3& angles, const Vec3& near) {
               WrapNear(angles[2], near[2]));
 }
 
+// EulerFromQuat(q, order, near), given the canonical decomposition.
+Vec3 EulerNear(const Vec3& canonical, double cos_middle, const EulerOrder& order, const Vec3& near) {
+  if (cos_middle < kGimbalLockCos) return LockedEulerNear(canonical, order, near);
+
+  // Ri(a) Rj(b) Rk(c) == Ri(a + pi) Rj(pi - b) Rk(c + pi) for any three distinct axes, since a
+  // half turn about one axis negates the other two.
+  const Vec3 alternative(canonical[0] + kPi, kPi - canonical[1], canonical[2] + kPi);
+  const Vec3 a = WrapEachNear(canonical, near);
+  const Vec3 b = WrapEachNear(alternative, near);
+  return (a - near).squaredNorm() <= (b - near).squaredNorm() ? a : b;
+}
+
 }  // namespace
 
 Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order) {
@@ -115,21 +210,32 @@ Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order) {
 
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order) {
   assert(IsTaitBryan(order));
-  return CanonicalEuler(q, order);
+  return CanonicalEuler(CanonicalEulerArguments(q, order));
 }
 
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near) {
   assert(IsTaitBryan(order));
-  double cos_middle = 0;
-  const Vec3 canonical = CanonicalEuler(q, order, &cos_middle);
-  if (cos_middle < kGimbalLockCos) return LockedEulerNear(canonical, order, near);
+  const EulerArguments arguments = CanonicalEulerArguments(q, order);
+  return EulerNear(CanonicalEuler(arguments), arguments.cos_middle, order, near);
+}
 
-  // Ri(a) Rj(b) Rk(c) == Ri(a + pi) Rj(pi - b) Rk(c + pi) for any three distinct axes, since a
-  // half turn about one axis negates the other two.
-  const Vec3 alternative(canonical[0] + kPi, kPi - canonical[1], canonical[2] + kPi);
-  const Vec3 a = WrapEachNear(canonical, near);
-  const Vec3 b = WrapEachNear(alternative, near);
-  return (a - near).squaredNorm() <= (b - near).squaredNorm() ? a : b;
+void EulerFromQuats(int count, const Quat* q, const EulerOrder* order, const Vec3* near, Vec3* out) {
+  constexpr int kBatch = 8;  // rotations per round: 24 atan2s, three calls of eight lanes
+  for (int first = 0; first < count; first += kBatch) {
+    const int n = std::min(kBatch, count - first);
+    double y[3 * kBatch], x[3 * kBatch], angles[3 * kBatch], cos_middle[kBatch];
+    for (int r = 0; r < n; ++r) {
+      assert(IsTaitBryan(order[first + r]));
+      const EulerArguments a = CanonicalEulerArguments(q[first + r], order[first + r]);
+      for (int c = 0; c < 3; ++c) y[3 * r + c] = a.y[c], x[3 * r + c] = a.x[c];
+      cos_middle[r] = a.cos_middle;
+    }
+    Atan2Many(3 * n, y, x, angles);
+    for (int r = 0; r < n; ++r) {
+      const Vec3 canonical(angles[3 * r], angles[3 * r + 1], angles[3 * r + 2]);
+      out[first + r] = near ? EulerNear(canonical, cos_middle[r], order[first + r], near[first + r]) : canonical;
+    }
+  }
 }
 
 Vec3 ExpMapFromQuat(const Quat& q) {

@@ -102,6 +102,7 @@ class ChannelPlan {
     std::array<bool, 3> positioned = {false, false, false};
   };
   std::vector<Joint> joints_;
+  std::vector<EulerOrder> orders_;  // each joint's order (EulerFromQuats' argument)
   int channels_ = 0;
 };
 

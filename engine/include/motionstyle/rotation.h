@@ -29,6 +29,13 @@ Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order);
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order);
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order, const Vec3& near);
 
+// EulerFromQuat of `count` rotations, each in its own order: out[i] from q[i] and order[i],
+// near near[i] when `near` is given (it may be `out`: each is read before it is written).
+// The same bits as one at a time, with the atan2s of all of them batched eight to a vector
+// call where the CPU has AVX-512 (a BVH frame's joints: the server's reply and the BVH writer
+// convert through here; 1.9x one at a time, bench/RESULTS.md).
+void EulerFromQuats(int count, const Quat* q, const EulerOrder* order, const Vec3* near, Vec3* out);
+
 // Exponential map: rotation axis times angle (radians). ExpMapFromQuat returns the vector of
 // length in [0, pi]; QuatFromExpMap accepts any vector (lengths beyond pi wrap).
 Vec3 ExpMapFromQuat(const Quat& q);
