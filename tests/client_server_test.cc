@@ -6,15 +6,18 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
 #include <filesystem>
+#include <future>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "loadtest.h"
 #include "motionstyle/bvh.h"
@@ -455,6 +458,61 @@ TEST_F(ClientServerTest, AsyncStreamGivesTheBlockingStreamsOutputAndStatus) {
   const absl::Status missing = run(unknown, &none);
   EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
   EXPECT_TRUE(none.empty());
+}
+
+// The caller may drop the stream and the Client as soon as on_done has been called; the
+// stream still lets go of its call and ClientContext after on_done. A ClientContext holds
+// the channel, and a channel's last reference dropped on gRPC's callback thread tears down
+// the thread pool that very thread belongs to (an ASan double free inside gRPC). So the
+// Client waits, in its destructor, for its streams to have finished with gRPC's objects.
+TEST(ClientAsyncStream, DroppingTheClientWaitsForItsStreamsToEnd) {
+  auto server = StartServer();
+  ASSERT_TRUE(server);
+  auto client = ConnectTo(server->address());
+  std::promise<void> entered;
+  std::atomic<bool> returned{false};
+  v1::StylizeConfig unknown;
+  unknown.add_styles()->set_style_id("sty_0000000000000000");
+  client->StartAsyncStream(unknown, {nullptr, [&](const absl::Status& status) {
+                             EXPECT_EQ(status.code(), absl::StatusCode::kNotFound) << status;
+                             entered.set_value();
+                             // Long enough for the caller to drop everything meanwhile.
+                             std::this_thread::sleep_for(std::chrono::milliseconds(300));
+                             returned = true;
+                           }});
+  entered.get_future().wait();
+  client.reset();
+  EXPECT_TRUE(returned) << "~Client returned while its stream was still in on_done";
+  server->Shutdown(absl::Seconds(1));
+  server.reset();
+  // Nothing else holds gRPC's callback threads now: had ~Client not waited, the stream would
+  // let go of the channel about now, on one of them, and ASan would report the double free.
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+}
+
+// A stream still running when its Client goes is cancelled, and its on_done has been
+// called when ~Client returns.
+TEST(ClientAsyncStream, DroppingTheClientCancelsItsRunningStreams) {
+  auto server = StartServer();
+  ASSERT_TRUE(server);
+  auto client = ConnectTo(server->address());
+  auto style = client->RegisterStyleText(FormatBvh(Walk(2.2)), "s");
+  ASSERT_TRUE(style.ok()) << style.status();
+  v1::StylizeConfig config;
+  config.add_styles()->set_style_id(style->style_id());
+  std::promise<void> started;
+  std::optional<absl::Status> done;
+  auto stream = client->StartAsyncStream(config, {[&](const v1::StylizeResponse& r) {
+                                                    if (r.has_started()) started.set_value();
+                                                  },
+                                                  [&](const absl::Status& status) { done = status; }});
+  ASSERT_EQ(started.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  client.reset();  // never half-closed: only the cancel ends it
+  ASSERT_TRUE(done.has_value());
+  EXPECT_EQ(done->code(), absl::StatusCode::kCancelled) << *done;
+  EXPECT_FALSE(stream->Write(v1::StylizeRequest()));
+  stream->Cancel();  // harmless once over
+  server->Shutdown(absl::Seconds(1));
 }
 
 TEST(ClientAuth, BearerToken) {

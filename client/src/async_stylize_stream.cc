@@ -1,11 +1,14 @@
 #include "motionstyle/async_stylize_stream.h"
 
+#include <vector>
+
 #include "motionstyle/client.h"
 
 namespace motionstyle {
 
-AsyncStylizeStream::AsyncStylizeStream(std::unique_ptr<grpc::ClientContext> context, Callbacks callbacks)
-    : context_(std::move(context)), callbacks_(std::move(callbacks)) {}
+AsyncStylizeStream::AsyncStylizeStream(std::unique_ptr<grpc::ClientContext> context, Callbacks callbacks,
+                                       std::shared_ptr<AsyncStreamSet> set)
+    : context_(std::move(context)), callbacks_(std::move(callbacks)), set_(std::move(set)) {}
 
 void AsyncStylizeStream::Start(v1::StyleService::Stub* stub, const v1::StylizeConfig& config,
                                std::shared_ptr<AsyncStylizeStream> self) {
@@ -36,7 +39,11 @@ void AsyncStylizeStream::WritesDone() {
   if (!writing_) SendNextLocked();
 }
 
-void AsyncStylizeStream::Cancel() { context_->TryCancel(); }
+void AsyncStylizeStream::Cancel() {
+  // Not under a lock: the cancel may run this stream's reactions on this thread.
+  std::shared_ptr<grpc::ClientContext> context = std::atomic_load(&context_);
+  if (context != nullptr) context->TryCancel();
+}
 
 void AsyncStylizeStream::SendNextLocked() {
   if (!queue_.empty() && !broken_) {
@@ -84,8 +91,37 @@ void AsyncStylizeStream::OnDone(const grpc::Status& status) {
     broken_ = true;
     queue_.clear();
   }
+  // The call is over: let go of it (and of the channel its context holds) while the Client
+  // is sure to be alive, waiting in its destructor if it is going (AsyncStreamSet).
+  std::atomic_store(&context_, std::shared_ptr<grpc::ClientContext>());
   if (callbacks_.on_done) callbacks_.on_done(FromGrpcStatus(status));
-  self_.reset();  // may destroy this
+  set_->Remove(this);  // the Client may go from here on
+  self_.reset();       // may destroy this
+}
+
+void AsyncStreamSet::Add(const std::shared_ptr<AsyncStylizeStream>& stream) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  live_[stream.get()] = stream;
+}
+
+void AsyncStreamSet::Remove(AsyncStylizeStream* stream) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  live_.erase(stream);
+  if (live_.empty()) emptied_.notify_all();
+}
+
+void AsyncStreamSet::CancelAllAndWait() {
+  std::vector<std::shared_ptr<AsyncStylizeStream>> running;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [key, stream] : live_)
+      if (auto locked = stream.lock()) running.push_back(std::move(locked));
+  }
+  // Outside the lock: a cancel may end a stream, and so call Remove, on this thread.
+  for (const auto& stream : running) stream->Cancel();
+  running.clear();
+  std::unique_lock<std::mutex> lock(mutex_);
+  emptied_.wait(lock, [&] { return live_.empty(); });
 }
 
 }  // namespace motionstyle

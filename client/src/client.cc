@@ -159,6 +159,8 @@ Client::Client(std::shared_ptr<grpc::Channel> channel, ClientOptions options)
       health_(grpc::health::v1::Health::NewStub(channel_)),
       options_(std::move(options)) {}
 
+Client::~Client() { async_streams_->CancelAllAndWait(); }
+
 void Client::Prepare(grpc::ClientContext* context) const {
   if (!options_.bearer_token.empty()) context->AddMetadata("authorization", "Bearer " + options_.bearer_token);
   if (options_.deadline_seconds > 0) {
@@ -288,7 +290,9 @@ std::shared_ptr<AsyncStylizeStream> Client::StartAsyncStream(const v1::StylizeCo
                                                              AsyncStylizeStream::Callbacks callbacks) {
   auto context = std::make_unique<grpc::ClientContext>();
   Prepare(context.get());
-  std::shared_ptr<AsyncStylizeStream> stream(new AsyncStylizeStream(std::move(context), std::move(callbacks)));
+  std::shared_ptr<AsyncStylizeStream> stream(
+      new AsyncStylizeStream(std::move(context), std::move(callbacks), async_streams_));
+  async_streams_->Add(stream);
   stream->Start(stub_.get(), config, stream);
   return stream;
 }

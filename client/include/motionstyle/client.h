@@ -171,6 +171,8 @@ class Client {
   // local problems (an unreadable certificate file); the connection itself is made lazily.
   static absl::StatusOr<std::unique_ptr<Client>> Connect(const std::string& target,
                                                          const ClientOptions& options = {});
+  // Cancels the async streams still running and waits for their on_done (async_stylize_stream.h).
+  ~Client();
 
   absl::StatusOr<v1::ModelInfo> ModelInfo();
   // grpc.health.v1 Check for `service` ("" is the whole server).
@@ -237,6 +239,7 @@ class Client {
   std::map<std::string, v1::RegisterStyleRequest> registered_;  // style id -> how it was made
   std::map<std::string, std::string> file_ids_;                 // file path -> style id
   std::optional<v1::ModelInfo> model_info_;
+  std::shared_ptr<AsyncStreamSet> async_streams_ = std::make_shared<AsyncStreamSet>();
 };
 
 }  // namespace motionstyle
