@@ -260,9 +260,10 @@ TEST(RotationTest, ContinuousExpMapSweepThroughAFullTurn) {
 }
 
 TEST(RotationTest, ContinuousExpMapsAlongFramesIsContinuousExpMapOneAtATime) {
-  // A joint turning past pi, through the identity and back, with rounding-level noise: the
-  // sequence form (atan2 two to a vector call) must give exactly the one-at-a-time values,
-  // for odd and even lengths and from either lane.
+  // Joints turning past pi, through the identity and back, with rounding-level noise: the
+  // batched form (all the sequences' atan2s together, eight to a vector call) must give
+  // exactly the one-at-a-time values, for any number of sequences and frames, whatever lane
+  // a value falls in.
   std::mt19937 random(7);
   std::normal_distribution<double> noise(0.0, 1e-3);
   const Vec3 axis = Vec3(0.3, -0.8, 0.5).normalized();
@@ -272,17 +273,26 @@ TEST(RotationTest, ContinuousExpMapsAlongFramesIsContinuousExpMapOneAtATime) {
     q.push_back(QuatFromAxisAngle(axis + Vec3(noise(random), noise(random), noise(random)), angle));
   }
   q[30] = Quat::Identity();
-  const Vec3 start(0.1, -0.2, 0.3);
-  for (int count : {0, 1, 2, 7, 40, 41}) {
-    std::vector<Vec3> batched(count);
-    ContinuousExpMaps(q.data(), count, start, batched.data());
-    Vec3 previous = start;
-    for (int f = 0; f < count; ++f) {
-      const Vec3 one = ContinuousExpMap(q[f], previous);
-      ASSERT_EQ(batched[f], one) << "frame " << f << " of " << count;
-      previous = one;
+  const std::vector<Vec3> starts = {Vec3(0.1, -0.2, 0.3), Vec3(-2.9, 0.4, 0.2), Vec3::Zero()};
+  // Sequence k starts k * 5 frames into q, so the tracks differ; a stride of 41 leaves gaps.
+  constexpr int kStride = 41;
+  for (int tracks : {1, 2, 3})
+    for (int count : {0, 1, 2, 7, 26, 31}) {
+      std::vector<Quat> in(tracks * kStride, Quat::Identity());
+      for (int k = 0; k < tracks; ++k)
+        for (int f = 0; f < count; ++f) in[k * kStride + f] = q[k * 5 + f];
+      std::vector<Vec3> batched(tracks * kStride, Vec3::Constant(-7));
+      ContinuousExpMaps(tracks, count, kStride, in.data(), starts.data(), batched.data());
+      for (int k = 0; k < tracks; ++k) {
+        Vec3 previous = starts[k];
+        for (int f = 0; f < count; ++f) {
+          const Vec3 one = ContinuousExpMap(in[k * kStride + f], previous);
+          ASSERT_EQ(batched[k * kStride + f], one) << "track " << k << " frame " << f << " of " << count;
+          previous = one;
+        }
+        for (int f = count; f < kStride; ++f) ASSERT_EQ(batched[k * kStride + f], Vec3::Constant(-7)) << "gap written";
+      }
     }
-  }
 }
 
 TEST(RotationTest, EulerFromQuatsIsEulerFromQuatOneAtATime) {

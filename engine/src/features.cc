@@ -59,29 +59,32 @@ absl::StatusOr<Features> ToFeatures(const FeatureLayout& layout, const Clip& cli
     out.start_heading = heading[0];
   }
 
+  // Every joint's rotations relative to its reference, joint after joint: one batch of
+  // exp maps for the whole clip.
   const int r = static_cast<int>(layout.rotating_joints.size());
-  const bool continues = previous_pose.size() != 0;
-  std::vector<Quat> relative(frames);
-  std::vector<Vec3> exp_maps(frames);
-  for (int i = 0; i < r && frames > 0; ++i) {
+  const std::size_t track = static_cast<std::size_t>(frames);
+  std::vector<Quat> relative(r * track);
+  for (int i = 0; i < r; ++i) {
     const int j = layout.rotating_joints[i];
     const Quat from_reference = layout.reference[i].conjugate();
     for (int f = 0; f < frames; ++f) {
       Quat q = folded.rotation(f, j);
       if (j == t) q = QuatFromAxisAngle(kUp, -heading[f]) * q;
-      relative[f] = from_reference * q;  // both exp-maps normalise it
+      relative[i * track + f] = from_reference * q;  // both exp-maps normalise it
     }
+  }
+  std::vector<Vec3> exp_maps(r * track), previous(r);
+  if (previous_pose.size() != 0) {
+    for (int i = 0; i < r; ++i) previous[i] = previous_pose.segment<3>(3 * i).transpose().cast<double>();
+    ContinuousExpMaps(r, frames, frames, relative.data(), previous.data(), exp_maps.data());
+  } else if (frames > 0) {
     // The first frame takes the principal branch: relative to the reference it is small,
     // so every clip starts on the same branch; later frames stay continuous.
-    if (continues) {
-      ContinuousExpMaps(relative.data(), frames, previous_pose.segment<3>(3 * i).transpose().cast<double>(),
-                        exp_maps.data());
-    } else {
-      exp_maps[0] = ExpMapFromQuat(relative[0]);
-      ContinuousExpMaps(relative.data() + 1, frames - 1, exp_maps[0], exp_maps.data() + 1);
-    }
-    for (int f = 0; f < frames; ++f) out.pose.block<1, 3>(f, 3 * i) = exp_maps[f].cast<float>().transpose();
+    for (int i = 0; i < r; ++i) previous[i] = exp_maps[i * track] = ExpMapFromQuat(relative[i * track]);
+    ContinuousExpMaps(r, frames - 1, frames, relative.data() + 1, previous.data(), exp_maps.data() + 1);
   }
+  for (int i = 0; i < r; ++i)
+    for (int f = 0; f < frames; ++f) out.pose.block<1, 3>(f, 3 * i) = exp_maps[i * track + f].cast<float>().transpose();
   return out;
 }
 

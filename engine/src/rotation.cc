@@ -4,6 +4,7 @@
 #include <array>
 #include <cassert>
 #include <cmath>
+#include <vector>
 
 #if defined(__SSE2__)
 #include <immintrin.h>
@@ -300,14 +301,25 @@ Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
   return ExpMapNear(h, Atan2Of2({h.sin_half, 0.0}, {h.w, 1.0})[0], previous);
 }
 
-void ContinuousExpMaps(const Quat* q, int count, const Vec3& previous, Vec3* out) {
-  Vec3 before = previous;
-  for (int f = 0; f < count; f += 2) {
-    const HalfTurn a = HalfTurnOf(q[f]);
-    const HalfTurn b = f + 1 < count ? HalfTurnOf(q[f + 1]) : HalfTurn{Vec3::Zero(), 1.0, 0.0};
-    const std::array<double, 2> half = Atan2Of2({a.sin_half, b.sin_half}, {a.w, b.w});
-    before = out[f] = ExpMapNear(a, half[0], before);
-    if (f + 1 < count) before = out[f + 1] = ExpMapNear(b, half[1], before);
+void ContinuousExpMaps(int tracks, int count, int stride, const Quat* q, const Vec3* previous, Vec3* out) {
+  if (tracks <= 0 || count <= 0) return;
+  const std::size_t n = static_cast<std::size_t>(tracks) * count;
+  std::vector<HalfTurn> turns(n);
+  std::vector<double> y(n), x(n), half(n);
+  for (int k = 0; k < tracks; ++k)
+    for (int f = 0; f < count; ++f) {
+      const std::size_t i = static_cast<std::size_t>(k) * count + f;
+      turns[i] = HalfTurnOf(q[static_cast<std::size_t>(k) * stride + f]);
+      y[i] = turns[i].sin_half;
+      x[i] = turns[i].w;
+    }
+  Atan2Many(static_cast<int>(n), y.data(), x.data(), half.data());
+  for (int k = 0; k < tracks; ++k) {
+    Vec3 before = previous[k];
+    for (int f = 0; f < count; ++f) {
+      const std::size_t i = static_cast<std::size_t>(k) * count + f;
+      before = out[static_cast<std::size_t>(k) * stride + f] = ExpMapNear(turns[i], half[i], before);
+    }
   }
 }
 

@@ -46,11 +46,13 @@ Quat QuatFromExpMap(const Vec3& v);
 // time across the pi boundary.
 Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous);
 
-// ContinuousExpMap along a sequence: out[f] is the exp map of q[f] closest to out[f - 1], out[0]
-// the one closest to `previous`: bit for bit what ContinuousExpMap gives one at a time, with
-// the angles' atan2 taken two to a vector call (ToFeatures converts every joint of every frame
-// through here).
-void ContinuousExpMaps(const Quat* q, int count, const Vec3& previous, Vec3* out);
+// ContinuousExpMap along `tracks` sequences of `count` rotations at once (a clip's joints
+// over its frames): sequence k is q[k * stride + f], f < count, written to out[k * stride + f];
+// its frame f is the exp map closest to frame f - 1's, its frame 0 the one closest to
+// previous[k]. Bit for bit what ContinuousExpMap gives one at a time, with the atan2s of all
+// the sequences batched eight to a vector call where the CPU has AVX-512 (ToFeatures converts
+// a message's joints through here in one call, so a one-frame message fills the lanes too).
+void ContinuousExpMaps(int tracks, int count, int stride, const Quat* q, const Vec3* previous, Vec3* out);
 
 // q or -q, whichever is closer to `previous` (same rotation; continuous for interpolation).
 inline Quat QuatCloseTo(const Quat& q, const Quat& previous) { return q.dot(previous) < 0 ? Quat(-q.coeffs()) : q; }
