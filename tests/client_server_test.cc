@@ -460,8 +460,8 @@ TEST_F(ClientServerTest, AsyncStreamGivesTheBlockingStreamsOutputAndStatus) {
   EXPECT_TRUE(none.empty());
 }
 
-// The caller may drop the stream and the Client as soon as on_done has been called; the
-// stream still lets go of its call and ClientContext after on_done. A ClientContext holds
+// The caller may drop the stream and the Client as soon as on_done has been called, while
+// the stream has yet to finish with gRPC's objects. A ClientContext holds
 // the channel, and a channel's last reference dropped on gRPC's callback thread tears down
 // the thread pool that very thread belongs to (an ASan double free inside gRPC). So the
 // Client waits, in its destructor, for its streams to have finished with gRPC's objects.

@@ -296,7 +296,8 @@ Vec3 ExpMapNear(const HalfTurn& h, double atan2_half, const Vec3& previous) {
 }  // namespace
 
 Vec3 ContinuousExpMap(const Quat& q, const Vec3& previous) {
-  // The same atan2 as ContinuousExpMaps', so one quaternion gives the same exp map either way.
+  // Atan2Of2 gives the bits Atan2Many does (above), so one quaternion gives the same exp map
+  // alone as in ContinuousExpMaps' batch.
   const HalfTurn h = HalfTurnOf(q);
   return ExpMapNear(h, Atan2Of2({h.sin_half, 0.0}, {h.w, 1.0})[0], previous);
 }

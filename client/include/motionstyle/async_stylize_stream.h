@@ -73,8 +73,8 @@ class AsyncStylizeStream : public grpc::ClientBidiReactor<v1::StylizeRequest, v1
 
 // The async streams of one Client that have not yet ended. Why the Client waits for them:
 // a stream's ClientContext holds the channel, and a channel whose last reference goes on
-// one of gRPC's callback threads tears down the thread pool that thread belongs to (gRPC
-// 1.51 joins the thread from itself and frees its completion queue twice).
+// one of gRPC's callback threads tears down the thread pool that thread belongs to (with
+// Debian's gRPC 1.51: a double free of its completion queue, as ASan reported in CI).
 class AsyncStreamSet {
  public:
   void Add(const std::shared_ptr<AsyncStylizeStream>& stream);
