@@ -1,5 +1,6 @@
 #include "motionstyle/rotation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
@@ -317,6 +318,31 @@ TEST(RotationTest, EulerFromQuatsIsEulerFromQuatOneAtATime) {
     for (int i = 0; i < count; ++i) {
       ASSERT_EQ(canonical[i], EulerFromQuat(q[i], orders[i])) << "rotation " << i << " of " << count;
       ASSERT_EQ(continuous[i], EulerFromQuat(q[i], orders[i], near[i])) << "rotation " << i << " of " << count;
+    }
+  }
+}
+
+TEST(RotationTest, SinCosManyIsTheSameAtEveryCountAndLane) {
+  // Batched (up to eight lanes), a value's sine and cosine must not depend on how many were
+  // batched or where it sat, and stay within an ulp or two of the C library's.
+  std::mt19937 random(5);
+  std::uniform_real_distribution<double> angle(-4 * kPi, 4 * kPi);
+  std::vector<double> x = {0.0, -0.0, 1e-300, kPi / 2, -kPi, 1e-9};
+  while (x.size() < 40) x.push_back(angle(random));
+  std::vector<double> sin(x.size()), cos(x.size());
+  SinCosMany(static_cast<int>(x.size()), x.data(), sin.data(), cos.data());
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    EXPECT_NEAR(sin[i], std::sin(x[i]), 4e-16 * std::max(1.0, std::abs(std::sin(x[i])))) << x[i];
+    EXPECT_NEAR(cos[i], std::cos(x[i]), 4e-16) << x[i];
+  }
+  for (int count : {1, 2, 3, 4, 5, 7, 8, 9, 15, 17}) {
+    for (int start : {0, 1, 3, 6, 11}) {
+      double s[17], c[17];
+      SinCosMany(count, x.data() + start, s, c);
+      for (int i = 0; i < count; ++i) {
+        ASSERT_EQ(s[i], sin[start + i]) << "value " << start + i << " in a batch of " << count;
+        ASSERT_EQ(c[i], cos[start + i]) << "value " << start + i << " in a batch of " << count;
+      }
     }
   }
 }

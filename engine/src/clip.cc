@@ -279,21 +279,38 @@ ChannelPlan::ChannelPlan(const Bvh& layout) {
 }
 
 void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const {
-  for (std::size_t j = 0; j < joints_.size(); ++j) {
-    const Joint& joint = joints_[j];
-    Quat rotation = Quat::Identity();
-    Vec3 translation = offsets[j];
-    for (std::size_t c = 0; c < joint.channels.size(); ++c) {
-      const Channel channel = joint.channels[c];
-      const double value = values[joint.first + c];
-      if (IsRotation(channel)) {
-        rotation *= Quat(Eigen::AngleAxisd(value * kRadiansPerDegree, Vec3::Unit(Axis(channel))));
-      } else {
-        translation[Axis(channel)] = value;
+  // Each rotation channel is the quaternion (cos(a / 2), sin(a / 2) axis), as Eigen's
+  // AngleAxis gives it; the half angles of a round of joints go to one batched sine and
+  // cosine (a joint has at most three rotation channels).
+  constexpr std::size_t kJoints = 16;
+  double half[3 * kJoints], sin[3 * kJoints], cos[3 * kJoints];
+  for (std::size_t first = 0; first < joints_.size(); first += kJoints) {
+    const std::size_t end = std::min(joints_.size(), first + kJoints);
+    int n = 0;
+    for (std::size_t j = first; j < end; ++j) {
+      for (std::size_t c = 0; c < joints_[j].channels.size(); ++c) {
+        if (IsRotation(joints_[j].channels[c])) half[n++] = 0.5 * (values[joints_[j].first + c] * kRadiansPerDegree);
       }
     }
-    rotations[j] = rotation.normalized();
-    translations[j] = translation;
+    SinCosMany(n, half, sin, cos);
+    n = 0;
+    for (std::size_t j = first; j < end; ++j) {
+      const Joint& joint = joints_[j];
+      Quat rotation = Quat::Identity();
+      Vec3 translation = offsets[j];
+      for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+        const Channel channel = joint.channels[c];
+        if (IsRotation(channel)) {
+          Quat elemental(cos[n], 0, 0, 0);
+          elemental.vec()[Axis(channel)] = sin[n++];
+          rotation *= elemental;
+        } else {
+          translation[Axis(channel)] = values[joint.first + c];
+        }
+      }
+      rotations[j] = rotation.normalized();
+      translations[j] = translation;
+    }
   }
 }
 

@@ -1,6 +1,7 @@
 #include "motionstyle/features.h"
 
 #include <cmath>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 
@@ -96,13 +97,14 @@ Clip ToClip(const FeatureLayout& layout, const Features& features) {
 
   double heading = features.start_heading;
   Vec3 position = features.start_position;
+  std::vector<Quat> local(layout.rotating_joints.size());
   for (int f = 0; f < frames; ++f) {
     const Quat heading_rotation = QuatFromAxisAngle(kUp, heading);
     Vec3 p = Horizontal(position) + kUp * features.trajectory(f, kHeight);
+    QuatsFromExpMaps(static_cast<int>(local.size()), features.pose.row(f).data(), local.data());
     for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) {
       const int j = layout.rotating_joints[i];
-      const Vec3 v = features.pose.block<1, 3>(f, 3 * i).transpose().cast<double>();
-      Quat q = layout.reference[i] * QuatFromExpMap(v);
+      Quat q = layout.reference[i] * local[i];
       if (j == t) q = heading_rotation * q;
       clip.rotation(f, j) = q.normalized();
     }

@@ -11,23 +11,38 @@
 #include <sleef.h>
 #endif
 
-// With GCC on x86-64 the batched atan2 (Atan2Many) is compiled for AVX-512 and AVX2 as well,
-// and the widest the CPU has is chosen at run time, as the row product does; elsewhere the
-// build's own target. SLEEF's header declares its wide functions only for builds that target
-// them, so the two used here are declared as it would for the run-time choice (CONST, its
-// macro: a const return type in C++).
+// With GCC on x86-64 the batched atan2 (Atan2Many) and sine and cosine (SinCosMany) are
+// compiled for AVX-512 and AVX2 as well, and the widest the CPU has is chosen at run time, as
+// the row product does; elsewhere the build's own target. SLEEF's header declares its wide
+// functions (and their two-vector results) only for builds that target them, so the ones used
+// here are declared as it would for the run-time choice (CONST, its macro: a const return type
+// in C++).
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__)
-#define MOTIONSTYLE_ATAN2_DISPATCH 1
+#define MOTIONSTYLE_SLEEF_DISPATCH 1
 #if !defined(__AVX512F__)
 #pragma GCC push_options
 #pragma GCC target("avx512f")
+#ifndef Sleef___m512d_2_DEFINED
+typedef struct {
+  __m512d x, y;
+} Sleef___m512d_2;
+#define Sleef___m512d_2_DEFINED
+#endif
 extern "C" CONST __m512d Sleef_atan2d8_u10avx512f(__m512d, __m512d);
+extern "C" CONST Sleef___m512d_2 Sleef_sincosd8_u10avx512f(__m512d);
 #pragma GCC pop_options
 #endif
 #if !defined(__AVX__)
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
+#ifndef Sleef___m256d_2_DEFINED
+typedef struct {
+  __m256d x, y;
+} Sleef___m256d_2;
+#define Sleef___m256d_2_DEFINED
+#endif
 extern "C" CONST __m256d Sleef_atan2d4_u10avx2(__m256d, __m256d);
+extern "C" CONST Sleef___m256d_2 Sleef_sincosd4_u10avx2(__m256d);
 #pragma GCC pop_options
 #endif
 #endif
@@ -97,7 +112,7 @@ void Atan2ManyByTwo(int n, const double* y, const double* x, double* out) {
   }
 }
 
-#if defined(MOTIONSTYLE_ATAN2_DISPATCH)
+#if defined(MOTIONSTYLE_SLEEF_DISPATCH)
 #pragma GCC push_options
 #pragma GCC target("avx512f")
 void Atan2ManyAvx512(int n, const double* y, const double* x, double* out) {
@@ -127,12 +142,59 @@ void Atan2ManyAvx2(int n, const double* y, const double* x, double* out) {
 // SLEEF's own dispatch (Sleef_atan2d2_u10), which takes its AVX2 + FMA path on the CPUs that
 // have it, so a value's bits are the same on both.
 void Atan2Many(int n, const double* y, const double* x, double* out) {
-#if defined(MOTIONSTYLE_ATAN2_DISPATCH)
+#if defined(MOTIONSTYLE_SLEEF_DISPATCH)
   if (__builtin_cpu_supports("avx512f")) return Atan2ManyAvx512(n, y, x, out);
   if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return Atan2ManyAvx2(n, y, x, out);
 #endif
   Atan2ManyByTwo(n, y, x, out);
 }
+
+// sin(x[n]) and cos(x[n]) as Atan2Many does atan2: SLEEF's sincos (1.0 ULP), two lanes at a
+// time, four on AVX2 + FMA, eight on AVX-512, the same bits at every width; elsewhere the C
+// library's.
+void SinCosManyByTwo(int n, const double* x, double* sin, double* cos) {
+  for (int i = 0; i < n; i += 2) {
+    const bool pair = i + 1 < n;
+#if defined(__SSE2__)
+    double s[2], c[2];
+    const Sleef___m128d_2 v = Sleef_sincosd2_u10(_mm_set_pd(pair ? x[i + 1] : 0.0, x[i]));
+    _mm_storeu_pd(s, v.x);
+    _mm_storeu_pd(c, v.y);
+#else
+    const double s[2] = {std::sin(x[i]), pair ? std::sin(x[i + 1]) : 0.0};
+    const double c[2] = {std::cos(x[i]), pair ? std::cos(x[i + 1]) : 1.0};
+#endif
+    sin[i] = s[0], cos[i] = c[0];
+    if (pair) sin[i + 1] = s[1], cos[i + 1] = c[1];
+  }
+}
+
+#if defined(MOTIONSTYLE_SLEEF_DISPATCH)
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+void SinCosManyAvx512(int n, const double* x, double* sin, double* cos) {
+  for (int i = 0; i < n; i += 8) {
+    const __mmask8 lanes = static_cast<__mmask8>(n - i >= 8 ? 0xff : (1u << (n - i)) - 1);
+    const Sleef___m512d_2 v = Sleef_sincosd8_u10avx512f(_mm512_maskz_loadu_pd(lanes, x + i));
+    _mm512_mask_storeu_pd(sin + i, lanes, v.x);
+    _mm512_mask_storeu_pd(cos + i, lanes, v.y);
+  }
+}
+#pragma GCC pop_options
+
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+void SinCosManyAvx2(int n, const double* x, double* sin, double* cos) {
+  int i = 0;
+  for (; i + 4 <= n; i += 4) {
+    const Sleef___m256d_2 v = Sleef_sincosd4_u10avx2(_mm256_loadu_pd(x + i));
+    _mm256_storeu_pd(sin + i, v.x);
+    _mm256_storeu_pd(cos + i, v.y);
+  }
+  if (i < n) SinCosManyByTwo(n - i, x + i, sin + i, cos + i);
+}
+#pragma GCC pop_options
+#endif
 
 std::array<double, 3> Atan2Of3(const std::array<double, 3>& y, const std::array<double, 3>& x) {
   const std::array<double, 2> first = Atan2Of2({y[0], y[1]}, {x[0], x[1]});
@@ -209,6 +271,14 @@ Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order) {
   return q.normalized();
 }
 
+void SinCosMany(int n, const double* x, double* sin, double* cos) {
+#if defined(MOTIONSTYLE_SLEEF_DISPATCH)
+  if (__builtin_cpu_supports("avx512f")) return SinCosManyAvx512(n, x, sin, cos);
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return SinCosManyAvx2(n, x, sin, cos);
+#endif
+  SinCosManyByTwo(n, x, sin, cos);
+}
+
 Vec3 EulerFromQuat(const Quat& q, const EulerOrder& order) {
   assert(IsTaitBryan(order));
   return CanonicalEuler(CanonicalEulerArguments(q, order));
@@ -250,14 +320,42 @@ Vec3 ExpMapFromQuat(const Quat& q) {
   return unit.vec() * (angle / sin_half);
 }
 
-Quat QuatFromExpMap(const Vec3& v) {
-  const double angle = v.norm();
+namespace {
+
+// QuatFromExpMap of `v` given the sine and cosine of half its length (`angle`).
+Quat QuatFromExpMapGiven(const Vec3& v, double angle, double sin_half, double cos_half) {
   // sin(angle / 2) / angle, by its Taylor series where the quotient would be 0 / 0; the next
   // term (angle^4 / 3840) is below double precision there.
-  const double scale =
-      angle < 1e-6 ? 0.5 - angle * angle / 48 : std::sin(angle / 2) / angle;
+  const double scale = angle < 1e-6 ? 0.5 - angle * angle / 48 : sin_half / angle;
   const Vec3 xyz = v * scale;
-  return Quat(std::cos(angle / 2), xyz.x(), xyz.y(), xyz.z()).normalized();
+  return Quat(cos_half, xyz.x(), xyz.y(), xyz.z()).normalized();
+}
+
+}  // namespace
+
+Quat QuatFromExpMap(const Vec3& v) {
+  const double angle = v.norm(), half = angle / 2;
+  double sin_half, cos_half;
+  SinCosMany(1, &half, &sin_half, &cos_half);
+  return QuatFromExpMapGiven(v, angle, sin_half, cos_half);
+}
+
+void QuatsFromExpMaps(int count, const float* v, Quat* out) {
+  constexpr int kBatch = 16;
+  double angle[kBatch], half[kBatch], sin_half[kBatch], cos_half[kBatch];
+  for (int first = 0; first < count; first += kBatch) {
+    const int n = std::min(kBatch, count - first);
+    for (int i = 0; i < n; ++i) {
+      const float* e = v + 3 * (first + i);
+      angle[i] = Vec3(e[0], e[1], e[2]).norm();
+      half[i] = angle[i] / 2;
+    }
+    SinCosMany(n, half, sin_half, cos_half);
+    for (int i = 0; i < n; ++i) {
+      const float* e = v + 3 * (first + i);
+      out[first + i] = QuatFromExpMapGiven(Vec3(e[0], e[1], e[2]), angle[i], sin_half[i], cos_half[i]);
+    }
+  }
 }
 
 namespace {

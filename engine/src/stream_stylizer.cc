@@ -277,6 +277,7 @@ struct StreamStylizer::State {
   std::unique_ptr<FootCleaner> feet;
   std::deque<double> held_source_time;
   std::vector<FramePose> cleaned;    // scratch
+  std::vector<Quat> local_rotations;  // scratch: a made frame's joints from their exp maps
   long handed_out = 0;
 
   int ell_max() const {
@@ -1103,9 +1104,11 @@ void Emit(State& s, std::vector<StreamFrame>* out) {
     frame.translations = layout.skeleton.offsets;
     const double heading = ValueAt(s.heading, root_frame);
     const Quat heading_rotation = QuatFromAxisAngle(kUp, heading);
+    s.local_rotations.resize(layout.rotating_joints.size());
+    QuatsFromExpMaps(static_cast<int>(s.local_rotations.size()), pose.data(), s.local_rotations.data());
     for (std::size_t i = 0; i < layout.rotating_joints.size(); ++i) {
       const int j = layout.rotating_joints[i];
-      Quat q = layout.reference[i] * QuatFromExpMap(pose.segment<3>(3 * i).transpose().cast<double>());
+      Quat q = layout.reference[i] * s.local_rotations[i];
       if (j == tj) q = heading_rotation * q;
       frame.rotations[j] = q.normalized();
     }

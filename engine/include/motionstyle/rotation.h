@@ -21,6 +21,13 @@ using EulerOrder = std::array<int, 3>;  // three distinct axes, outermost first
 // Product of elemental rotations: Raxis0(angles[0]) * Raxis1(angles[1]) * Raxis2(angles[2]).
 Quat QuatFromEuler(const Vec3& angles, const EulerOrder& order);
 
+// sin(x[i]) and cos(x[i]) for i < n, batched (SLEEF's sincos, 1.0 ULP: eight to a vector call
+// where the CPU has AVX-512, four with AVX2 + FMA): a value's bits do not depend on n or on
+// its place in the batch. They may differ from the C library's in the last bit. A frame's
+// Euler channels (ChannelPlan::DecodeFrame: the BVH reader and the stream's messages) and its
+// exp maps (QuatsFromExpMaps: the decoder's output) become quaternions through it.
+void SinCosMany(int n, const double* x, double* sin, double* cos);
+
 // Angles whose QuatFromEuler is q. The middle angle lies in [-pi/2, pi/2] for Tait-Bryan
 // orders; at gimbal lock any valid decomposition is returned. When `near` is given, each
 // solution's equivalent closest to `near` (adding multiples of 2 pi, and the alternative
@@ -40,6 +47,11 @@ void EulerFromQuats(int count, const Quat* q, const EulerOrder* order, const Vec
 // length in [0, pi]; QuatFromExpMap accepts any vector (lengths beyond pi wrap).
 Vec3 ExpMapFromQuat(const Quat& q);
 Quat QuatFromExpMap(const Vec3& v);
+
+// QuatFromExpMap of `count` exp maps given as 3 * count floats (a feature pose row: the
+// network's precision), with their sines and cosines batched (SinCosMany): out[i] is exactly
+// QuatFromExpMap of (v[3i], v[3i + 1], v[3i + 2]).
+void QuatsFromExpMaps(int count, const float* v, Quat* out);
 
 // The exponential map of q closest to `previous` among all its equivalents
 // (v + 2 pi k v/|v|, for any integer k, and the -q branch): keeps exp-maps continuous over
