@@ -4,7 +4,7 @@ file(GLOB engine_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(motionstyle_engine STATIC ${engine_sources})
 target_include_directories(motionstyle_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(motionstyle_engine
-  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings OpenMP::OpenMP_CXX
+  PUBLIC Eigen3::Eigen absl::status absl::statusor absl::strings absl::inlined_vector OpenMP::OpenMP_CXX
   PRIVATE nlohmann_json::nlohmann_json PkgConfig::SLEEF)
 target_compile_definitions(motionstyle_engine PRIVATE
   MOTIONSTYLE_DEFAULT_MODEL="${MOTIONSTYLE_DEFAULT_MODEL}"

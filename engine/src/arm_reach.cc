@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/container/inlined_vector.h"
+
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rotation.h"
 
@@ -52,6 +54,14 @@ absl::StatusOr<ArmChains> FindArmChains(const Model& model) {
 
 ArmReachRow ArmReach(const FeatureLayout& layout, const ArmChains& chains,
                      const Eigen::Ref<const Eigen::RowVectorXf>& pose) {
+  // Both arms' local rotations (RotationOf) from their exp maps in one batch.
+  absl::InlinedVector<float, 3 * 16> exp_maps;
+  for (const ArmChains::Arm& arm : chains.arms)
+    for (int r : arm.rotating)
+      if (r >= 0) exp_maps.insert(exp_maps.end(), pose.data() + 3 * r, pose.data() + 3 * r + 3);
+  absl::InlinedVector<Quat, 16> local(exp_maps.size() / 3);
+  QuatsFromExpMaps(static_cast<int>(local.size()), exp_maps.data(), local.data());
+  std::size_t next = 0;
   ArmReachRow out;
   for (int a = 0; a < 2; ++a) {
     const ArmChains::Arm& arm = chains.arms[a];
@@ -62,7 +72,7 @@ ArmReachRow ArmReach(const FeatureLayout& layout, const ArmChains& chains,
       position += rotation * layout.skeleton.offsets[arm.joints[i]];
       if (static_cast<int>(i) == arm.upper) shoulder = position;
       const int r = arm.rotating[i];
-      if (r >= 0) rotation = rotation * RotationOf(layout, pose, r);
+      if (r >= 0) rotation = rotation * (layout.reference[r] * local[next++]);
     }
     out.segment<3>(3 * a) = (arm.frame * (position - shoulder) / arm.length).cast<float>().transpose();
   }

@@ -279,9 +279,9 @@ ChannelPlan::ChannelPlan(const Bvh& layout) {
 }
 
 void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const {
-  // Each rotation channel is the quaternion (cos(a / 2), sin(a / 2) axis), as Eigen's
-  // AngleAxis gives it; the half angles of a round of joints go to one batched sine and
-  // cosine (a joint has at most three rotation channels).
+  // Each rotation channel is the quaternion (cos(a / 2), sin(a / 2) axis); the half angles
+  // of a round of joints go to one batched sine and cosine (a joint has at most three
+  // rotation channels).
   constexpr std::size_t kJoints = 16;
   double half[3 * kJoints], sin[3 * kJoints], cos[3 * kJoints];
   for (std::size_t first = 0; first < joints_.size(); first += kJoints) {
@@ -296,19 +296,30 @@ void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* r
     n = 0;
     for (std::size_t j = first; j < end; ++j) {
       const Joint& joint = joints_[j];
-      Quat rotation = Quat::Identity();
+      // The rotation so far times (cos, sin about one axis), the Hamilton product written out
+      // for each axis (kept in registers: Eigen's product through an indexed store stalled).
+      double w = 1, x = 0, y = 0, z = 0;
       Vec3 translation = offsets[j];
       for (std::size_t c = 0; c < joint.channels.size(); ++c) {
         const Channel channel = joint.channels[c];
-        if (IsRotation(channel)) {
-          Quat elemental(cos[n], 0, 0, 0);
-          elemental.vec()[Axis(channel)] = sin[n++];
-          rotation *= elemental;
-        } else {
+        if (!IsRotation(channel)) {
           translation[Axis(channel)] = values[joint.first + c];
+          continue;
+        }
+        const double co = cos[n], si = sin[n++];
+        const double w0 = w, x0 = x, y0 = y, z0 = z;
+        switch (Axis(channel)) {
+          case 0:
+            w = w0 * co - x0 * si, x = x0 * co + w0 * si, y = y0 * co + z0 * si, z = z0 * co - y0 * si;
+            break;
+          case 1:
+            w = w0 * co - y0 * si, x = x0 * co - z0 * si, y = y0 * co + w0 * si, z = z0 * co + x0 * si;
+            break;
+          default:
+            w = w0 * co - z0 * si, x = x0 * co + y0 * si, y = y0 * co - x0 * si, z = z0 * co + w0 * si;
         }
       }
-      rotations[j] = rotation.normalized();
+      rotations[j] = Quat(w, x, y, z).normalized();
       translations[j] = translation;
     }
   }

@@ -45,6 +45,16 @@ Mirror MakeMirror(const FeatureLayout& layout) {
     mirror.reflection[j] = a;
     mirror.reflection[m] = a.transpose();  // A_m = A_j^T exactly, so mirroring twice is identity
   }
+  // World rotation R maps to M R A_j; for a child, the parent's A cancels into A_p^T. Both
+  // factors are reflections (determinant -1), so their negations are rotations and
+  // left R A_j = (-left) R (-A_j): two quaternion products a joint and frame.
+  const Skeleton& s = layout.skeleton;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    const int p = s.parents[j];
+    mirror.left_reflection.push_back(p < 0 ? kReflectX : mirror.reflection[p].transpose());
+    mirror.left.push_back(Quat(Eigen::Matrix3d(-mirror.left_reflection.back())));
+    mirror.right.push_back(Quat(Eigen::Matrix3d(-mirror.reflection[j])));
+  }
   return mirror;
 }
 
@@ -55,25 +65,14 @@ Clip MirrorClip(const Mirror& mirror, const FeatureLayout& layout, const Clip& c
   const int t = layout.trajectory_joint;
   const Vec3 ancestors_offset = TrajectoryAncestorsOffset(layout);
 
-  // World rotation R maps to M R A_j; for a child, the parent's A cancels into A_p^T. Both
-  // factors are reflections (determinant -1), so their negations are rotations and
-  // left R A_j = (-left) R (-A_j): two quaternion products a joint and frame.
-  std::vector<Quat> left(s.num_joints()), right(s.num_joints());
-  std::vector<Eigen::Matrix3d> left_matrix(s.num_joints());
-  for (int j = 0; j < s.num_joints(); ++j) {
-    const int p = s.parents[j];
-    left_matrix[j] = p < 0 ? kReflectX : mirror.reflection[p].transpose();
-    left[j] = Quat(Eigen::Matrix3d(-left_matrix[j]));
-    right[j] = Quat(Eigen::Matrix3d(-mirror.reflection[j]));
-  }
   for (int f = 0; f < folded.num_frames; ++f) {
     for (int j = 0; j < s.num_joints(); ++j) {
       const int m = mirror.partner[j];
-      out.rotation(f, m) = (left[j] * folded.rotation(f, j) * right[j]).normalized();
+      out.rotation(f, m) = (mirror.left[j] * folded.rotation(f, j) * mirror.right[j]).normalized();
       if (j == t) {
         out.translation(f, m) = kReflectX * (ancestors_offset + folded.translation(f, j)) - ancestors_offset;
       } else {
-        out.translation(f, m) = left_matrix[j] * folded.translation(f, j);
+        out.translation(f, m) = mirror.left_reflection[j] * folded.translation(f, j);
       }
     }
   }

@@ -256,8 +256,12 @@ Vec3 EulerNear(const Vec3& canonical, double cos_middle, const EulerOrder& order
 
   // Ri(a) Rj(b) Rk(c) == Ri(a + pi) Rj(pi - b) Rk(c + pi) for any three distinct axes, since a
   // half turn about one axis negates the other two.
-  const Vec3 alternative(canonical[0] + kPi, kPi - canonical[1], canonical[2] + kPi);
   const Vec3 a = WrapEachNear(canonical, near);
+  // Each angle within a radian of `near` (nearly every frame): the alternative's outer angles
+  // are then more than pi - 1 away each, so its squared distance exceeds 9 against a's 3, and
+  // the comparison below would choose `a`.
+  if ((a - near).cwiseAbs().maxCoeff() < 1.0) return a;
+  const Vec3 alternative(canonical[0] + kPi, kPi - canonical[1], canonical[2] + kPi);
   const Vec3 b = WrapEachNear(alternative, near);
   return (a - near).squaredNorm() <= (b - near).squaredNorm() ? a : b;
 }

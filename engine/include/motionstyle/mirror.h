@@ -19,6 +19,11 @@ namespace motionstyle {
 struct Mirror {
   std::vector<int> partner;
   std::vector<Eigen::Matrix3d> reflection;  // A_j, one per joint
+  // What MirrorClip applies, per joint: the reflection on the left (M for the root, its
+  // parent's A^T otherwise; positions) and, negated into rotations, the left and right
+  // factors of its rotation (computed once here: a stream mirrors every message).
+  std::vector<Eigen::Matrix3d> left_reflection;
+  std::vector<Quat> left, right;
 };
 
 Mirror MakeMirror(const FeatureLayout& layout);
