@@ -185,6 +185,39 @@ TEST(ClipTest, ClipFromBvhAcceptsAnyRotationChannels) {
   EXPECT_DOUBLE_EQ(clip.frame_rate, 10);
 }
 
+TEST(ClipTest, ChannelPlanDecodesAnyNumberOfJointsAndRotationChannels) {
+  // The sines and cosines go in batches of joints: a layout built in code may have more
+  // joints than a batch and a joint with more rotation channels than a file allows.
+  Bvh bvh;
+  std::vector<C> many = {C::kXrotation, C::kYrotation, C::kZrotation, C::kXrotation, C::kZrotation,
+                         C::kYrotation, C::kXrotation};
+  bvh.joints.push_back(Joint("Root", -1, Vec3::Zero(), many));
+  for (int j = 1; j < 20; ++j)
+    bvh.joints.push_back(Joint("J" + std::to_string(j), j - 1, Vec3(0, 1, 0),
+                               j == 17 ? many : std::vector<C>{C::kYrotation, C::kXposition, C::kZrotation, C::kXrotation}));
+  const ChannelPlan plan(bvh);
+  std::vector<double> values(plan.num_channels());
+  for (std::size_t i = 0; i < values.size(); ++i) values[i] = 7.0 * static_cast<double>(i) - 50.0;
+  std::vector<Vec3> offsets(bvh.joints.size(), Vec3(1, 2, 3)), translations(bvh.joints.size());
+  std::vector<Quat> rotations(bvh.joints.size());
+  plan.DecodeFrame(values.data(), offsets.data(), rotations.data(), translations.data());
+  for (int j = 0; j < plan.num_joints(); ++j) {
+    Quat expected = Quat::Identity();
+    Vec3 position(1, 2, 3);
+    for (std::size_t c = 0; c < bvh.joints[j].channels.size(); ++c) {
+      const double value = values[plan.first_channel(j) + static_cast<int>(c)];
+      switch (bvh.joints[j].channels[c]) {
+        case C::kXrotation: expected *= QuatFromAxisAngle(Vec3::UnitX(), value * kDeg); break;
+        case C::kYrotation: expected *= QuatFromAxisAngle(Vec3::UnitY(), value * kDeg); break;
+        case C::kZrotation: expected *= QuatFromAxisAngle(Vec3::UnitZ(), value * kDeg); break;
+        default: position.x() = value;
+      }
+    }
+    EXPECT_LE(rotations[j].angularDistance(expected), 1e-13) << "joint " << j;
+    EXPECT_EQ(translations[j], position) << "joint " << j;
+  }
+}
+
 TEST(ClipTest, BvhRoundTripKeepsRotationsAndWorldPositions) {
   const Bvh original = MixedBvh(200, 2);
   const Clip clip = ClipOf(original);

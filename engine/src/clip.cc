@@ -6,6 +6,7 @@
 #include <string>
 #include <unordered_set>
 
+#include "absl/container/inlined_vector.h"
 #include "absl/strings/str_cat.h"
 
 namespace motionstyle {
@@ -280,20 +281,22 @@ ChannelPlan::ChannelPlan(const Bvh& layout) {
 
 void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const {
   // Each rotation channel is the quaternion (cos(a / 2), sin(a / 2) axis); the half angles
-  // of a round of joints go to one batched sine and cosine (a joint has at most three
-  // rotation channels).
+  // of a round of joints go to one batched sine and cosine (on the stack for joints of up to
+  // three rotation channels, as files and the wire have them).
   constexpr std::size_t kJoints = 16;
-  double half[3 * kJoints], sin[3 * kJoints], cos[3 * kJoints];
+  absl::InlinedVector<double, 3 * kJoints> half, sin, cos;
   for (std::size_t first = 0; first < joints_.size(); first += kJoints) {
     const std::size_t end = std::min(joints_.size(), first + kJoints);
-    int n = 0;
+    half.clear();
     for (std::size_t j = first; j < end; ++j) {
       for (std::size_t c = 0; c < joints_[j].channels.size(); ++c) {
-        if (IsRotation(joints_[j].channels[c])) half[n++] = 0.5 * (values[joints_[j].first + c] * kRadiansPerDegree);
+        if (IsRotation(joints_[j].channels[c])) half.push_back(0.5 * (values[joints_[j].first + c] * kRadiansPerDegree));
       }
     }
-    SinCosMany(n, half, sin, cos);
-    n = 0;
+    sin.resize(half.size());
+    cos.resize(half.size());
+    SinCosMany(static_cast<int>(half.size()), half.data(), sin.data(), cos.data());
+    std::size_t n = 0;
     for (std::size_t j = first; j < end; ++j) {
       const Joint& joint = joints_[j];
       // The rotation so far times (cos, sin about one axis), the Hamilton product written out
