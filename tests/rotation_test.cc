@@ -347,6 +347,24 @@ TEST(RotationTest, SinCosManyIsTheSameAtEveryCountAndLane) {
   }
 }
 
+TEST(RotationTest, QuatsFromExpMapsIsQuatFromExpMapOneAtATime) {
+  // A pose row's exp maps converted together (sines and cosines batched) must give exactly
+  // what each gives alone, past a batch of 16, near zero (the series) and past pi.
+  std::mt19937 random(9);
+  std::normal_distribution<double> noise(0.0, 1.5);
+  std::vector<float> v;
+  for (int i = 0; i < 37; ++i)
+    for (int c = 0; c < 3; ++c) v.push_back(static_cast<float>(i == 3 ? 1e-8 * (c + 1) : i == 4 ? 0.0 : noise(random)));
+  for (int count : {0, 1, 2, 15, 16, 17, 37}) {
+    std::vector<Quat> batch(count);
+    QuatsFromExpMaps(count, v.data(), batch.data());
+    for (int i = 0; i < count; ++i) {
+      const Vec3 one(v[3 * i], v[3 * i + 1], v[3 * i + 2]);
+      ASSERT_EQ(batch[i].coeffs(), QuatFromExpMap(one).coeffs()) << "exp map " << i << " of " << count;
+    }
+  }
+}
+
 TEST(RotationTest, QuatCloseToPicksTheNearerSign) {
   const Quat q = QuatFromAxisAngle(Vec3::UnitY(), 0.4);
   const Quat minus(-q.coeffs());
