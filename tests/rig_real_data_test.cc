@@ -4,6 +4,7 @@
 // test prints the per-rig figures bench/RESULTS.md quotes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -188,6 +189,63 @@ TEST(RigRealDataTest, StylisedOutputLandsOnTheUsersRig) {
       EXPECT_GT(out_cadence, source_cadence + 0.5 * (style_cadence - source_cadence) - 1e-9)
           << "the cadence should move at least half way toward the style's";
     }
+  }
+}
+
+// The height a clip's feet stand at: the median over frames of its lowest mapped foot or toe
+// joint (FloorHeight of each frame alone), in the common frame. Unlike FloorHeight (the
+// lowest of the whole clip) one frame's dip does not move it.
+double StanceHeight(const Clip& clip, const RigPose& pose) {
+  std::vector<double> lowest;
+  for (int f = 0; f < clip.num_frames; ++f) {
+    Clip frame = RestClip(clip.skeleton, 1, clip.frame_rate);
+    for (int j = 0; j < clip.num_joints(); ++j) {
+      frame.rotation(0, j) = clip.rotation(f, j);
+      frame.translation(0, j) = clip.translation(f, j);
+    }
+    lowest.push_back(FloorHeight(frame, pose));
+  }
+  std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 2, lowest.end());
+  return lowest[lowest.size() / 2];
+}
+
+// The common case: a walk on the user's rig stylised by a style clip of the bundled library
+// (on the model's own skeleton, not retargeted). Where the output's feet stand against the
+// input's, in cm. On the bundled rig the stance stays within half a centimetre; through a
+// rig the output stands 2-3 cm lower today (bench/RESULTS.md, "Any humanoid rig": the
+// output's root height is the style's, on the model's floor, and the feet below it are the
+// model's legs mapped back onto the user's), so the bounds here guard that figure from
+// getting worse; they are not the target.
+TEST(RigRealDataTest, FeetStayNearTheInputsFloorWithABundledStyle) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = testing::BundledModel();
+  std::string style_path, walk_path;
+  for (const std::string& f : testing::RealBvhFiles("dataset-2")) {
+    if (style_path.empty() && Name(f).rfind("dataset-2_walk_active_", 0) == 0) style_path = f;
+    if (walk_path.empty() && Name(f).rfind("dataset-2_walk_normal_", 0) == 0) walk_path = f;
+  }
+  ASSERT_FALSE(style_path.empty() || walk_path.empty());
+  auto bank = BuildStyleBank(model, testing::ReadTestClip(style_path));
+  ASSERT_TRUE(bank.ok()) << bank.status();
+  std::printf("feet against the input's floor, style %s on the bundled rig (cm; output minus input)\n",
+              Name(style_path).c_str());
+  std::printf("  %-34s %16s %16s\n", "source", "lowest frame", "median stance");
+  for (const std::string& path : {walk_path, RigFile("pybvh-cmu__cmu_12_01_walk"), RigFile("mass__walk"),
+                                  RigFile("makehuman__walk1")}) {
+    const Clip source = testing::ReadTestClip(path);
+    auto binding = BindRig(model, source);
+    ASSERT_TRUE(binding.ok()) << path << ": " << binding.status();
+    auto result = Stylize(model, Resample(ToModelRig(*binding, source), model.layout.frame_rate),
+                          {{&*bank, Curve::Constant(1)}}, StylizeOptions{});
+    ASSERT_TRUE(result.ok()) << path << ": " << result.status();
+    const Clip out = FromModelRig(*binding, result->clip, source, result->source_time);
+    const RigPose pose = binding->retargeted ? binding->user : *ModelRigPose(model);
+    const double cm = pose.rig.cm_per_unit;
+    const double lowest = (FloorHeight(out, pose) - FloorHeight(source, pose)) * cm;
+    const double stance = (StanceHeight(out, pose) - StanceHeight(source, pose)) * cm;
+    std::printf("  %-34s %16.2f %16.2f\n", Name(path).c_str(), lowest, stance);
+    EXPECT_GT(lowest, -6.0) << path << ": a frame's foot goes this far under the input's floor";
+    EXPECT_LT(std::abs(stance), binding->retargeted ? 5.0 : 1.0) << path << ": the output stands off the input's floor";
   }
 }
 
