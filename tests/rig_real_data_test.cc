@@ -13,6 +13,7 @@
 #include "motionstyle/metrics.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/motion_codec.h"
+#include "motionstyle/retarget.h"
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "test_data.h"
@@ -193,29 +194,22 @@ TEST(RigRealDataTest, StylisedOutputLandsOnTheUsersRig) {
 }
 
 // The height a clip's feet stand at: the median over frames of its lowest mapped foot or toe
-// joint (FloorHeight of each frame alone), in the common frame. Unlike FloorHeight (the
-// lowest of the whole clip) one frame's dip does not move it.
+// joint, in the common frame. Unlike FloorHeight (the lowest of the whole clip) one frame's
+// dip does not move it.
 double StanceHeight(const Clip& clip, const RigPose& pose) {
+  FootHeights heights(pose);
   std::vector<double> lowest;
-  for (int f = 0; f < clip.num_frames; ++f) {
-    Clip frame = RestClip(clip.skeleton, 1, clip.frame_rate);
-    for (int j = 0; j < clip.num_joints(); ++j) {
-      frame.rotation(0, j) = clip.rotation(f, j);
-      frame.translation(0, j) = clip.translation(f, j);
-    }
-    lowest.push_back(FloorHeight(frame, pose));
-  }
+  for (int f = 0; f < clip.num_frames; ++f) lowest.push_back(heights.Lowest(clip, f));
   std::nth_element(lowest.begin(), lowest.begin() + lowest.size() / 2, lowest.end());
   return lowest[lowest.size() / 2];
 }
 
 // The common case: a walk on the user's rig stylised by a style clip of the bundled library
 // (on the model's own skeleton, not retargeted). Where the output's feet stand against the
-// input's, in cm. On the bundled rig the stance stays within half a centimetre; through a
-// rig the output stands 2-3 cm lower today (bench/RESULTS.md, "Any humanoid rig": the
-// output's root height is the style's, on the model's floor, and the feet below it are the
-// model's legs mapped back onto the user's), so the bounds here guard that figure from
-// getting worse; they are not the target.
+// input's, in cm: within a centimetre, on the bundled rig and through a rig (model_rig.h
+// FromModelRig follows the input's floor; before it the CMU walk stood 3.2 cm low), 2.5 cm
+// for the clips of about a second or less (the HumanIK walk, 1.1 s; MakeHuman's, 0.6 s),
+// which end before the following settles.
 TEST(RigRealDataTest, FeetStayNearTheInputsFloorWithABundledStyle) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const Model& model = testing::BundledModel();
@@ -244,8 +238,9 @@ TEST(RigRealDataTest, FeetStayNearTheInputsFloorWithABundledStyle) {
     const double lowest = (FloorHeight(out, pose) - FloorHeight(source, pose)) * cm;
     const double stance = (StanceHeight(out, pose) - StanceHeight(source, pose)) * cm;
     std::printf("  %-34s %16.2f %16.2f\n", Name(path).c_str(), lowest, stance);
-    EXPECT_GT(lowest, -6.0) << path << ": a frame's foot goes this far under the input's floor";
-    EXPECT_LT(std::abs(stance), binding->retargeted ? 5.0 : 1.0) << path << ": the output stands off the input's floor";
+    EXPECT_GT(lowest, -4.0) << path << ": a frame's foot goes this far under the input's floor";
+    EXPECT_LT(std::abs(stance), source.num_frames >= 2 * source.frame_rate ? 1.0 : 2.5)
+        << path << ": the output stands off the input's floor";
   }
 }
 

@@ -5,11 +5,13 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 
 #include "motionstyle/model_rig.h"
+#include "motionstyle/retarget.h"
 #include "motionstyle/rig_stream.h"
 #include "motionstyle/synthetic_motion.h"
 #include "test_data.h"
@@ -282,6 +284,47 @@ TEST(RigTest, TheModelsSkeletonInMetresZUpIsConverted) {
   auto forced = BindRig(model, clip, metres);
   ASSERT_TRUE(forced.ok()) << forced.status();
   EXPECT_TRUE(forced->retargeted);
+}
+
+// A result that stands lower on the model than its input (the model's legs through another
+// rig) comes back standing on the input's floor: only heights move, every joint's horizontal
+// path is Retarget's, and a constant offset is gone from the first frame on.
+TEST(RigTest, AResultComesBackOnTheInputsFloor) {
+  const Model& model = testing::BundledModel();
+  const Clip clip = Renamed(Walk(120), kMixamo, "Beta:");
+  auto binding = BindRig(model, clip);
+  ASSERT_TRUE(binding.ok()) << binding.status();
+  Clip sunk = ToModelRig(*binding, clip);
+  const int pelvis = model.layout.trajectory_joint;
+  for (int f = 0; f < sunk.num_frames; ++f) sunk.translation(f, pelvis).y() -= 5;  // cm
+  const Clip back = FromModelRig(*binding, sunk, clip, {});
+  const Clip unraised = Retarget(sunk, binding->model, binding->model_floor, binding->user, binding->user_floor, {&clip, {}});
+  FootHeights heights(binding->user);
+  double worst_floor = 0, worst_horizontal = 0, raise = 0;
+  const std::vector<Vec3> pb = WorldPositions(back), pu = WorldPositions(unraised);
+  for (int f = 0; f < back.num_frames; ++f) {
+    worst_floor = std::max(worst_floor, std::abs(heights.Lowest(back, f) - heights.Lowest(clip, f)));
+    raise = std::max(raise, heights.Lowest(back, f) - heights.Lowest(unraised, f));
+    for (int j = 0; j < back.num_joints(); ++j) {
+      const Vec3 d = pb[f * back.num_joints() + j] - pu[f * back.num_joints() + j];
+      worst_horizontal = std::max(worst_horizontal, std::hypot(d.x(), d.z()));
+    }
+  }
+  EXPECT_GT(raise, 4.0) << "cm: the result was raised";
+  EXPECT_LT(worst_floor, 1e-6) << "cm: the lowest foot against the input's, every frame";
+  EXPECT_LT(worst_horizontal, 1e-9) << "cm";
+  // A stream's messages give the same as the whole clip.
+  FloorFollow follow;
+  for (int first = 0; first < sunk.num_frames; first += 7) {
+    const int last = std::min(first + 7, sunk.num_frames);
+    std::vector<double> times;
+    for (int f = first; f < last; ++f) times.push_back(f / clip.frame_rate);
+    const Clip part = FromModelRig(*binding, SubClip(sunk, first, last), clip, times, &follow);
+    for (int f = first; f < last; ++f)
+      ASSERT_EQ(part.translation(f - first, binding->user.rig.joint(Role::kPelvis)),
+                back.translation(f, binding->user.rig.joint(Role::kPelvis)))
+          << "frame " << f;
+  }
 }
 
 // A stream on another rig gives what the whole-clip edge gives, message by message.

@@ -1,5 +1,6 @@
 #include "motionstyle/model_rig.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "motionstyle/feature_layout.h"
@@ -55,12 +56,45 @@ absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const R
   return canonical;
 }
 
+namespace {
+
+constexpr double kFloorFollowSeconds = 1.0;
+constexpr int kFloorEvery = 4;  // result frames per reading of the feet (they cost 2 % of a stylisation each frame)
+
+// FromModelRig's floor: raises each frame's pelvis (whose translation Retarget writes in the
+// file's frame) by the input's running lowest foot less the result's, both read before.
+void FollowInputFloor(const RigBinding& binding, const Clip& user_source, const std::vector<double>& source_time,
+                      FloorFollow* follow, Clip* out) {
+  if (out->num_frames == 0 || user_source.num_frames == 0) return;
+  FootHeights heights(binding.user);
+  const double a = 1 - std::exp(-kFloorEvery / (kFloorFollowSeconds * out->frame_rate));
+  const Vec3 up = binding.user.to_common.conjugate() * Vec3::UnitY();
+  const int pelvis = binding.user.rig.joint(Role::kPelvis);
+  for (int f = 0; f < out->num_frames; ++f) {
+    if (follow->frames % kFloorEvery == 0) {
+      const double t = source_time.empty() ? f : source_time[f] * user_source.frame_rate;
+      const int i = static_cast<int>(std::clamp(std::lround(t), 0L, static_cast<long>(user_source.num_frames - 1)));
+      const double input = heights.Lowest(user_source, i), output = heights.Lowest(*out, f);
+      const double b = follow->frames == 0 ? 1 : a;
+      follow->input += b * (input - follow->input);
+      follow->output += b * (output - follow->output);
+    }
+    ++follow->frames;
+    out->translation(f, pelvis) += (follow->input - follow->output) * up;
+  }
+}
+
+}  // namespace
+
 Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,
-                  const std::vector<double>& source_time) {
+                  const std::vector<double>& source_time, FloorFollow* floor) {
   if (!binding.retargeted) return on_model;
   if (binding.units_only) return FromCommonFrame(on_model, binding.user.rig);
-  return Retarget(on_model, binding.model, binding.model_floor, binding.user, binding.user_floor,
-                  {&user_source, source_time});
+  Clip out = Retarget(on_model, binding.model, binding.model_floor, binding.user, binding.user_floor,
+                      {&user_source, source_time});
+  FloorFollow alone;
+  FollowInputFloor(binding, user_source, source_time, floor ? floor : &alone, &out);
+  return out;
 }
 
 }  // namespace motionstyle

@@ -126,23 +126,30 @@ RigPose MakeRigPose(const Clip& clip, const Rig& rig) {
   return MakeRigPose(s, rig, std::move(first));
 }
 
-double FloorHeight(const Clip& clip, const RigPose& pose) {
-  std::vector<int> feet;
+FootHeights::FootHeights(const RigPose& pose) : to_common_(pose.to_common) {
   for (Role r : {Role::kLeftFoot, Role::kRightFoot, Role::kLeftToe, Role::kRightToe})
-    if (At(pose.rig, r) >= 0) feet.push_back(At(pose.rig, r));
-  const int n = clip.num_joints();
+    if (At(pose.rig, r) >= 0) feet_.push_back(At(pose.rig, r));
   // Forward kinematics of the feet and their ancestors only: not of fingers and faces.
-  const std::vector<int> joints = WithAncestors(clip.skeleton, feet);
-  std::vector<Quat> world(n);
-  std::vector<Vec3> positions(n);
+  joints_ = WithAncestors(pose.skeleton, feet_);
+  world_.resize(pose.skeleton.num_joints());
+  positions_.resize(pose.skeleton.num_joints());
+}
+
+double FootHeights::Lowest(const Clip& clip, int frame) {
+  FramePositions(clip, frame, joints_, world_.data(), positions_.data());
+  double lowest = 1e300;
+  for (int j : feet_) lowest = std::min(lowest, (to_common_ * positions_[j]).y());
+  return lowest;
+}
+
+double FloorHeight(const Clip& clip, const RigPose& pose) {
+  if (clip.num_frames == 0) return 0;
+  FootHeights heights(pose);
   double floor = 1e300;
   // A foot stands still at its lowest for a while every step: every few frames find it.
   const int step = std::max(1, clip.num_frames / kFloorFrames);
-  for (int f = 0; f < clip.num_frames; f += step) {
-    FramePositions(clip, f, joints, world.data(), positions.data());
-    for (int j : feet) floor = std::min(floor, (pose.to_common * positions[j]).y());
-  }
-  return clip.num_frames > 0 ? floor : 0;
+  for (int f = 0; f < clip.num_frames; f += step) floor = std::min(floor, heights.Lowest(clip, f));
+  return floor;
 }
 
 namespace {

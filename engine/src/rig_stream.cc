@@ -34,7 +34,7 @@ absl::StatusOr<Clip> RigStream::In(const Clip& frames) {
   return ToModelRig(*binding_, frames);
 }
 
-void RigStream::Out(std::vector<StreamFrame>* frames) const {
+void RigStream::Out(std::vector<StreamFrame>* frames) {
   if (frames->empty() || !binding_ || !binding_->retargeted) return;
   const Skeleton& skeleton = model_.layout.skeleton;
   const double rate = model_.layout.frame_rate;
@@ -47,7 +47,7 @@ void RigStream::Out(std::vector<StreamFrame>* frames) const {
     std::copy(frame.translations.begin(), frame.translations.end(), on_model.translations.begin() + f * joints);
     times.push_back(frame.source_time - recent_first_ / rate);
   }
-  const Clip out = FromModelRig(*binding_, on_model, recent_, times);
+  const Clip out = FromModelRig(*binding_, on_model, recent_, times, &floor_);
   const std::size_t out_joints = static_cast<std::size_t>(out.num_joints());
   for (std::size_t f = 0; f < frames->size(); ++f) {
     StreamFrame& frame = (*frames)[f];

@@ -50,12 +50,29 @@ Clip ToModelRig(const RigBinding& binding, const Clip& clip);
 // identified as (StyleIdOf); errors are BindRig's.
 absl::StatusOr<Clip> CanonicalClip(const Model& model, const Clip& clip, const RigOptions& options = {});
 
+// Where FromModelRig keeps a result's feet against its input's floor, carried from call to
+// call by a stream (its messages): running averages of the lowest foot's height (the common
+// frame, the rig's units), the input's and the result's.
+struct FloorFollow {
+  long frames = 0;  // result frames so far
+  double input = 0, output = 0;
+};
+
 // A result on the model's skeleton back on the user's rig: the same hierarchy and offsets as
 // `user_source` (the clip the binding was made from, or one on the same rig), mapped joints
 // from `on_model`, every other joint `user_source`'s own rotation at the source time each
 // output frame shows (`source_time`, seconds; empty: frame for frame), so fingers and helper
 // bones move in step with the warped timing. At `on_model`'s frame rate.
+//
+// Through another rig the result stands on the input's floor: the model's legs mapped onto
+// the user's stand higher or lower than the input's own (a walk through the CMU rig 3 cm
+// lower), so each frame's pelvis is raised by the input's lowest foot less the result's,
+// each a running average with a time constant of a second (read every 4th frame; the
+// input's at the source time the frame shows), from the first frame's heights on. Only
+// heights move: every joint's horizontal path is Retarget's. A slope in the input's floor
+// is followed within about a second. `floor` carries the averages on from a previous call
+// (a stream's messages); null: this clip alone.
 Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& user_source,
-                  const std::vector<double>& source_time);
+                  const std::vector<double>& source_time, FloorFollow* floor = nullptr);
 
 }  // namespace motionstyle

@@ -43,6 +43,20 @@ RigPose MakeRigPose(const Skeleton& skeleton, const Rig& rig, std::vector<Quat> 
 // Height of `clip`'s floor in the common frame: the lowest any mapped foot or toe joint goes.
 double FloorHeight(const Clip& clip, const RigPose& pose);
 
+// Per frame, the height in the common frame of the lowest mapped foot or toe joint, for
+// clips on one rig's skeleton (its buffers are reused from call to call).
+class FootHeights {
+ public:
+  explicit FootHeights(const RigPose& pose);
+  double Lowest(const Clip& clip, int frame);
+
+ private:
+  Quat to_common_;
+  std::vector<int> feet_, joints_;
+  std::vector<Quat> world_;
+  std::vector<Vec3> positions_;
+};
+
 // `clip` turned +Y up and scaled to centimetres by its rig (rig.h's up axis and units), on
 // its own skeleton: for drawing or measuring rigs of every tool alike.
 Clip InCommonFrame(const Clip& clip, const Rig& rig);

@@ -29,8 +29,9 @@ class RigStream {
   absl::StatusOr<Clip> In(const Clip& frames);
 
   // Stylised frames (on the model's skeleton, as the StreamStylizer gives them) back on the
-  // input's rig, in place.
-  void Out(std::vector<StreamFrame>* frames) const;
+  // input's rig, in place, standing on the input's floor as the whole clip's would
+  // (FromModelRig).
+  void Out(std::vector<StreamFrame>* frames);
 
  private:
   const Model& model_;
@@ -39,6 +40,7 @@ class RigStream {
   std::optional<RigBinding> binding_;
   Clip recent_;             // the input's last frames, on its rig
   long recent_first_ = 0;   // stream index of recent_'s first frame
+  FloorFollow floor_;       // FromModelRig's floor, message to message
 };
 
 }  // namespace motionstyle
