@@ -24,7 +24,8 @@ struct RigBinding {
   bool units_only = false;
   RigPose user, model;       // set when retargeted
   double user_floor = 0;     // the user's floor height (FloorHeight), in the common frame
-  double model_floor = 0;    // the model's (0: the training data's floor)
+  double model_floor = 0;    // where user_floor goes on the model (0; the feet then stand on no
+                             // floor of the model's: FromModelRig follows the input's instead)
 };
 
 // The humanoid roles of the model's own skeleton (+Y up, centimetres). FAILED_PRECONDITION
