@@ -16,7 +16,7 @@ build_packages=(
   libcli11-dev             # command lines with --help
   libgtest-dev libgmock-dev  # unit tests (GoogleTest and its matchers)
   libbenchmark-dev         # benchmarks (bench/)
-  clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the BVH reader's fuzz target
+  clang-14 libclang-rt-14-dev libomp-14-dev  # libFuzzer for the fuzz targets; the ASan/UBSan build (.ci/run)
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev
   prometheus-cpp-dev libspdlog-dev
   libgoogle-perftools-dev  # tcmalloc_minimal under the server and client (CMakeLists.txt says why)

@@ -27,8 +27,8 @@ std::string ValidBvh(std::mt19937& random) {
       "\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n";
   const char* const kChannels[] = {"CHANNELS 3 Zrotation Xrotation Yrotation",
                                    "CHANNELS 3 Yrotation Xrotation Zrotation",
-                                   "CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
-                                   "Yrotation",
+                                   ("CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation "
+                                    "Yrotation"),
                                    "CHANNELS 1 Xrotation"};
   const int channel_counts[] = {3, 3, 6, 1};
   int channels = 6;
