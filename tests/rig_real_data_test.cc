@@ -244,5 +244,39 @@ TEST(RigRealDataTest, FeetStayNearTheInputsFloorWithABundledStyle) {
   }
 }
 
+// Rig to rig (`motionstyle retarget --to-rig`): walks of three tools onto one another's
+// rigs and three more. Where the result's feet stand (the median of its lowest foot) above
+// the target's floor, against where the input's stood above its own, in cm: within 2.5.
+// Before RigToRig moved the lowest foot onto the target's floor, 3-14 cm off (printed as
+// "plain").
+TEST(RigRealDataTest, RigToRigStandsOnTheTargetsFloor) {
+  MOTIONSTYLE_REQUIRE_REAL_DATA();
+  const Model& model = testing::BundledModel();
+  const char* const walks[] = {"pybvh-cmu__cmu_12_01_walk", "mass__walk", "makehuman__walk1"};
+  const char* const targets[] = {"pybvh-cmu__cmu_12_01_walk", "mass__walk", "makehuman__walk1",
+                                 "pybvh-zup__bvh_example", "video2bvh__cxk", "bvhio__example"};
+  std::printf("rig to rig: stance above the target's floor less the input's above its own (cm)\n");
+  std::printf("  %-28s %-28s %8s %8s\n", "input", "target", "plain", "now");
+  for (const char* walk : walks) {
+    const Clip in = testing::ReadTestClip(RigFile(walk));
+    auto from = BindRig(model, in);
+    ASSERT_TRUE(from.ok()) << walk << ": " << from.status();
+    const double input_stance = (StanceHeight(in, from->user) - from->user_floor) * from->user.rig.cm_per_unit;
+    for (const char* name : targets) {
+      if (std::string(name) == walk) continue;
+      auto to = BindRig(model, testing::ReadTestClip(RigFile(name)));
+      ASSERT_TRUE(to.ok()) << name << ": " << to.status();
+      const Clip out = RigToRig(*from, *to, in);
+      const Clip plain = Retarget(ToModelRig(*from, in), to->model, to->model_floor, to->user, to->user_floor);
+      const double cm = to->user.rig.cm_per_unit;
+      const double now = (StanceHeight(out, to->user) - to->user_floor) * cm - input_stance;
+      std::printf("  %-28s %-28s %8.2f %8.2f\n", walk, name,
+                  (StanceHeight(plain, to->user) - to->user_floor) * cm - input_stance, now);
+      EXPECT_NEAR(FloorHeight(out, to->user), to->user_floor, 1e-9 / cm) << walk << " onto " << name;
+      EXPECT_LT(std::abs(now), 2.5) << walk << " onto " << name << ": the result stands off the target's floor";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace motionstyle

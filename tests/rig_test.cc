@@ -327,6 +327,51 @@ TEST(RigTest, AResultComesBackOnTheInputsFloor) {
   }
 }
 
+// Rig to rig (`motionstyle retarget --to-rig`): a walk onto a rig of other proportions, in
+// metres and Z up, stands on that rig's floor as it stood on its own, with Retarget's
+// horizontal paths.
+TEST(RigTest, RigToRigStandsOnTheTargetsFloor) {
+  const Model& model = testing::BundledModel();
+  const Clip source = Renamed(Walk(120), kMixamo, "Beta:");
+  // Long thighs, hips set low: where the feet land through the model moves.
+  Clip tall = Walk(30);
+  for (int j = 0; j < tall.num_joints(); ++j) {
+    const std::string& name = tall.skeleton.names[j];
+    if (name.rfind("LowerLeg", 0) == 0) tall.skeleton.offsets[j] *= 1.6;
+    if (name.rfind("UpperLeg", 0) == 0) tall.skeleton.offsets[j].y() *= 3;
+  }
+  tall = Renamed(tall, kMixamo, "mixamorig:");
+  const Clip target = ZUpMetres(tall);
+  auto from = BindRig(model, source), to = BindRig(model, target);
+  ASSERT_TRUE(from.ok()) << from.status();
+  ASSERT_TRUE(to.ok()) << to.status();
+  const Clip out = RigToRig(*from, *to, source);
+  EXPECT_EQ(out.skeleton.offsets, target.skeleton.offsets);
+  EXPECT_EQ(out.num_frames, source.num_frames);
+  const Clip plain = Retarget(ToModelRig(*from, source), to->model, to->model_floor, to->user, to->user_floor);
+  const double cm = to->user.rig.cm_per_unit;
+  std::printf("lowest foot against the target's floor: %.3f cm plain, %.3g cm now\n",
+              (FloorHeight(plain, to->user) - to->user_floor) * cm, (FloorHeight(out, to->user) - to->user_floor) * cm);
+  EXPECT_GT(std::abs(FloorHeight(plain, to->user) - to->user_floor) * cm, 5.0) << "a rig the mapping alone leaves off";
+  EXPECT_NEAR(FloorHeight(out, to->user), to->user_floor, 1e-9);
+  // Only heights moved, every frame by the same: horizontal paths are Retarget's.
+  const std::vector<Vec3> po = WorldPositions(InCommonFrame(out, to->user.rig)),
+                          pp = WorldPositions(InCommonFrame(plain, to->user.rig));
+  double horizontal = 0, spread = 0;
+  const double lift = po[0].y() - pp[0].y();
+  for (std::size_t i = 0; i < po.size(); ++i) {
+    horizontal = std::max(horizontal, std::hypot(po[i].x() - pp[i].x(), po[i].z() - pp[i].z()));
+    spread = std::max(spread, std::abs(po[i].y() - pp[i].y() - lift));
+  }
+  EXPECT_LT(horizontal, 1e-9) << "cm";
+  EXPECT_LT(spread, 1e-9) << "cm";
+  // Onto the model's own rig: ToModelRig's result.
+  auto own = BindRig(model, ToModelRig(*from, source));
+  ASSERT_TRUE(own.ok()) << own.status();
+  ASSERT_FALSE(own->retargeted);
+  EXPECT_EQ(RigToRig(*from, *own, source).translations, ToModelRig(*from, source).translations);
+}
+
 // A stream on another rig gives what the whole-clip edge gives, message by message.
 TEST(RigStreamTest, MessagesGiveTheWholeClipsRetargeting) {
   const Model& model = testing::BundledModel();

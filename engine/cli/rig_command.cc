@@ -4,7 +4,7 @@
 
 #include "cli_support.h"
 #include "commands.h"
-#include "motionstyle/retarget.h"
+#include "motionstyle/model_rig.h"
 
 namespace motionstyle::cli {
 
@@ -45,14 +45,14 @@ void AddRetargetCommand(CLI::App& app) {
     const Model model = LoadModelOrExit(args->model);
     const Clip in = LoadClipOrExit(args->in);
     const RigBinding source = BindRigOrExit(model, in, args->in, RigOptionsOrExit(args->rig));
-    const Clip on_model = ToModelRig(source, in);
     Bvh layout = DefaultChannelLayout(model.layout);
-    Clip out = on_model;
-    if (!args->to_rig.empty()) {
+    Clip out;
+    if (args->to_rig.empty()) {
+      out = ToModelRig(source, in);
+    } else {
       const Clip to = LoadClipOrExit(args->to_rig, &layout);
-      const RigBinding target = BindRigOrExit(model, to, args->to_rig, RigOptionsOrExit(args->to));
-      // Onto the target's rig from the model's skeleton (joints no role maps in their reference pose).
-      if (target.retargeted) out = Retarget(on_model, target.model, target.model_floor, target.user, target.user_floor);
+      // Joints no role maps stay in the target's reference pose.
+      out = RigToRig(source, BindRigOrExit(model, to, args->to_rig, RigOptionsOrExit(args->to)), in);
     }
     auto bvh = BvhFromClip(out, layout);
     if (!bvh.ok()) Fail(std::string(bvh.status().message()));

@@ -61,15 +61,27 @@ namespace {
 constexpr double kFloorFollowSeconds = 1.0;
 constexpr int kFloorEvery = 4;  // result frames per reading of the feet (they cost 2 % of a stylisation each frame)
 
-// FromModelRig's floor: raises each frame's pelvis (whose translation Retarget writes in the
-// file's frame) by the input's running lowest foot less the result's, both read before.
+// Raises a frame of a clip on `pose`'s rig by a height of the common frame: its pelvis,
+// whose translation Retarget writes in the file's frame.
+class Lift {
+ public:
+  explicit Lift(const RigPose& pose)
+      : up_(pose.to_common.conjugate() * Vec3::UnitY()), pelvis_(pose.rig.joint(Role::kPelvis)) {}
+  void Raise(double height, int frame, Clip* clip) const { clip->translation(frame, pelvis_) += height * up_; }
+
+ private:
+  Vec3 up_;
+  int pelvis_;
+};
+
+// FromModelRig's floor: raises each frame by the input's running lowest foot less the
+// result's, both read before.
 void FollowInputFloor(const RigBinding& binding, const Clip& user_source, const std::vector<double>& source_time,
                       FloorFollow* follow, Clip* out) {
   if (out->num_frames == 0 || user_source.num_frames == 0) return;
   FootHeights heights(binding.user);
   const double a = 1 - std::exp(-kFloorEvery / (kFloorFollowSeconds * out->frame_rate));
-  const Vec3 up = binding.user.to_common.conjugate() * Vec3::UnitY();
-  const int pelvis = binding.user.rig.joint(Role::kPelvis);
+  const Lift lift(binding.user);
   for (int f = 0; f < out->num_frames; ++f) {
     if (follow->frames % kFloorEvery == 0) {
       const double t = source_time.empty() ? f : source_time[f] * user_source.frame_rate;
@@ -80,7 +92,7 @@ void FollowInputFloor(const RigBinding& binding, const Clip& user_source, const 
       follow->output += b * (output - follow->output);
     }
     ++follow->frames;
-    out->translation(f, pelvis) += (follow->input - follow->output) * up;
+    lift.Raise(follow->input - follow->output, f, out);
   }
 }
 
@@ -94,6 +106,17 @@ Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& u
                       {&user_source, source_time});
   FloorFollow alone;
   FollowInputFloor(binding, user_source, source_time, floor ? floor : &alone, &out);
+  return out;
+}
+
+Clip RigToRig(const RigBinding& from, const RigBinding& to, const Clip& clip) {
+  const Clip on_model = ToModelRig(from, clip);
+  if (!to.retargeted) return on_model;
+  Clip out = Retarget(on_model, to.model, to.model_floor, to.user, to.user_floor);
+  if (out.num_frames == 0) return out;
+  const double height = to.user_floor - FloorHeight(out, to.user);
+  const Lift lift(to.user);
+  for (int f = 0; f < out.num_frames; ++f) lift.Raise(height, f, &out);
   return out;
 }
 
