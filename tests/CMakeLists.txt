@@ -40,13 +40,19 @@ foreach(name client_test client_server_test server_crash_test)
     target_link_libraries(${name} PRIVATE motionstyle_client_cli)
   endif()
 endforeach()
-# The HTML viewer (render --html) in headless Chromium through its DevTools protocol, from
-# Debian's python3 with python3-websocket: the real binary on the bundled clips. It fails
-# when the browser cannot start. Page, screenshots and Chromium's log stay in viewer_browser/.
+# The Python tests of the real binaries, from Debian's python3.
 find_program(MOTIONSTYLE_PYTHON3 python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(NOT MOTIONSTYLE_PYTHON3)
-  message(FATAL_ERROR "the viewer's browser test needs /usr/bin/python3 (deploy/install-deps.sh)")
+  message(FATAL_ERROR "the command line's and the viewer's tests need /usr/bin/python3 (deploy/install-deps.sh)")
 endif()
+# The command line as a user runs it (tests/cli_test.py) on the bundled clips; what it writes
+# stays in cli_test/.
+add_test(NAME cli COMMAND ${MOTIONSTYLE_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.py -v)
+set_tests_properties(cli PROPERTIES TIMEOUT 300 ENVIRONMENT
+  "MOTIONSTYLE_BIN=$<TARGET_FILE:motionstyle>;MOTIONSTYLE_EXAMPLES=${CMAKE_SOURCE_DIR}/examples;MOTIONSTYLE_CLI_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/cli_test")
+# The HTML viewer (render --html) in headless Chromium through its DevTools protocol, with
+# python3-websocket: the real binary on the bundled clips. It fails when the browser cannot
+# start. Page, screenshots and Chromium's log stay in viewer_browser/.
 add_test(NAME viewer_browser COMMAND ${MOTIONSTYLE_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/viewer_browser_test.py -v)
 set_tests_properties(viewer_browser PROPERTIES TIMEOUT 120 ENVIRONMENT
   "MOTIONSTYLE_BIN=$<TARGET_FILE:motionstyle>;MOTIONSTYLE_EXAMPLES=${CMAKE_SOURCE_DIR}/examples;MOTIONSTYLE_VIEWER_TEST_DIR=${CMAKE_CURRENT_BINARY_DIR}/viewer_browser")

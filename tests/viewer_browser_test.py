@@ -22,6 +22,7 @@ import shutil
 import signal
 import struct
 import subprocess
+import sys
 import tempfile
 import time
 import unittest
@@ -30,8 +31,8 @@ import zlib
 
 import websocket
 
-BIN = os.environ.get("MOTIONSTYLE_BIN", "")
-EXAMPLES = os.environ.get("MOTIONSTYLE_EXAMPLES", "")
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "support"))
+from motionstyle_cli import BIN, EXAMPLES, bvh_motion_value, frame_rate, run  # noqa: E402
 OUT_DIR = os.environ.get("MOTIONSTYLE_VIEWER_TEST_DIR", "")
 CHROMIUM = os.environ.get("CHROMIUM", "/usr/bin/chromium")
 SOURCE = "dataset-2_walk_normal_001.bvh"
@@ -209,29 +210,9 @@ class DevTools:
         self.log.close()
 
 
-def run(*args):
-    result = subprocess.run([BIN, *args], capture_output=True, text=True)
-    if result.returncode != 0:
-        raise AssertionError(f"motionstyle {' '.join(args)} failed: {result.stderr}")
-    return result.stdout
-
-
 def read_time_map(path):
     with open(path) as f:
         return [float(line.split(",")[2]) for line in f.read().split("\n")[1:] if line]
-
-
-def bvh_motion_value(bvh_path, key):
-    """The number after "Frames:" or "Frame Time:" in a BVH file."""
-    with open(bvh_path) as f:
-        for line in f:
-            if line.strip().startswith(key + ":"):
-                return float(line.split(":")[1])
-    raise AssertionError(f"{bvh_path}: no {key}")
-
-
-def frame_rate(bvh_path):
-    return 1 / bvh_motion_value(bvh_path, "Frame Time")
 
 
 def union(boxes):
