@@ -247,8 +247,8 @@ TEST(RigRealDataTest, FeetStayNearTheInputsFloorWithABundledStyle) {
 // Rig to rig (`motionstyle retarget --to-rig`): walks of three tools onto one another's
 // rigs and three more. Where the result's feet stand (the median of its lowest foot) above
 // the target's floor, against where the input's stood above its own, in cm: within 2.5.
-// Before RigToRig moved the lowest foot onto the target's floor, 3-14 cm off (printed as
-// "plain").
+// Before RigToRig moved the lowest foot onto the target's floor, up to 14 cm above it or 3 cm
+// under (printed as "plain").
 TEST(RigRealDataTest, RigToRigStandsOnTheTargetsFloor) {
   MOTIONSTYLE_REQUIRE_REAL_DATA();
   const Model& model = testing::BundledModel();

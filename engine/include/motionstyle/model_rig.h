@@ -80,9 +80,9 @@ Clip FromModelRig(const RigBinding& binding, const Clip& on_model, const Clip& u
 // Retarget onto `to`'s (what `motionstyle retarget --to-rig` writes), frame for frame. It
 // stands on `to`'s floor as the input stands on its own: its lowest foot over the clip
 // (FloorHeight) is moved onto to.user_floor, by one height for every frame, since the legs
-// mapped twice through skeletons of other proportions left it 3-14 cm above or under it
-// (bench/RESULTS.md, "Rig to rig"). Every joint's horizontal path is Retarget's. Onto the
-// model's own rig (`to` not retargeted): ToModelRig's result.
+// mapped twice through skeletons of other proportions left it up to 14 cm above it or 3 cm
+// under (bench/RESULTS.md, "Rig to rig"). Every joint's horizontal path is Retarget's. Onto
+// the model's own rig (`to` not retargeted): ToModelRig's result.
 Clip RigToRig(const RigBinding& from, const RigBinding& to, const Clip& clip);
 
 }  // namespace motionstyle
