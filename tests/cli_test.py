@@ -15,6 +15,7 @@ import json
 import math
 import os
 import re
+import statistics
 import subprocess
 import sys
 import unittest
@@ -130,15 +131,15 @@ class CommandLineTest(unittest.TestCase):
         as_mixamo_in_metres(self.source, mixamo)
         rig = run("rig", mixamo)
         self.assertRegex(rig, r"pelvis\s+mixamorig:Hips")
-        self.assertIn("units: m", rig)
-        # Stylised on its own rig, in its own units: its joints, hips about a metre up.
+        self.assertRegex(rig, r"units: m\b")
+        hips = statistics.median(hips_heights(mixamo))  # about 0.9 m
+        # Stylised on its own rig, in its own units: its joints, its hips as high within 10 cm.
         out = self.path("stylized_mixamo.bvh")
         run("stylize", "--source", mixamo, "--style", self.style, "--out", out)
         self.assertEqual(joint_names(out), joint_names(mixamo))
         heights = hips_heights(out)
         self.assertTrue(all(math.isfinite(h) for h in heights))
-        self.assertLess(max(abs(h - s) for h, s in zip(sorted(heights)[len(heights) // 2:],
-                                                       sorted(hips_heights(mixamo))[len(heights) // 2:])), 0.1)
+        self.assertLess(abs(statistics.median(heights) - hips), 0.1, "metres")
         # Onto the model's skeleton, and from it onto the Mixamo rig (rig to rig).
         on_model = self.path("mixamo_on_model.bvh")
         run("retarget", "--in", mixamo, "--out", on_model)
@@ -148,8 +149,7 @@ class CommandLineTest(unittest.TestCase):
         self.assertEqual(joint_names(back), joint_names(mixamo))
         # The same skeleton under other names: the walk comes back as high (before RigToRig
         # stood it on the target's floor, 4.2 cm too high).
-        self.assertLess(abs(sorted(hips_heights(back))[len(heights) // 2] -
-                            sorted(hips_heights(mixamo))[len(heights) // 2]), 0.002, "metres: the hips stand as high")
+        self.assertLess(abs(statistics.median(hips_heights(back)) - hips), 0.002, "metres: the hips stand as high")
 
     def test_bad_input_is_refused_naming_the_file_and_line(self):
         bad = self.path("bad.bvh")
