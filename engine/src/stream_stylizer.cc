@@ -10,6 +10,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "frame_window.h"
 #include "motionstyle/arm_reach.h"
 #include "motionstyle/elastic_patch_matcher.h"
 #include "motionstyle/features.h"
@@ -51,29 +52,6 @@ constexpr double kTurnRateFrom = 0.2, kTurnRateFull = 0.5;
 // The gesture term holds an arm's weight this many frames after its hand came back near the
 // style's hands.
 constexpr long kGestureHold = 15;
-
-// Frames indexed from a moving base: older frames are dropped once nothing needs them, so
-// an endless stream holds a bounded window.
-template <typename T>
-class Window {
- public:
-  Window() = default;
-  explicit Window(long base) : base_(base) {}
-  void push_back(T v) { items_.push_back(std::move(v)); }
-  long end() const { return base_ + static_cast<long>(items_.size()); }
-  long begin() const { return base_; }
-  const T& operator[](long i) const { return items_[static_cast<std::size_t>(i - base_)]; }
-  T& operator[](long i) { return items_[static_cast<std::size_t>(i - base_)]; }
-  // Drops every item before `i`.
-  void DropBefore(long i) {
-    while (base_ < i && !items_.empty()) items_.pop_front(), ++base_;
-  }
-  std::size_t size() const { return items_.size(); }
-
- private:
-  std::deque<T> items_;
-  long base_ = 0;
-};
 
 double Lerp(double a, double b, double t) { return a + (b - a) * t; }
 
@@ -352,7 +330,8 @@ absl::Status AppendFrames(State& s, const Clip& frames) {
 // Rows [from, to) of a window of row vectors as a matrix (rows outside it are zero).
 RowMatrixXf Rows(const Window<Eigen::RowVectorXf>& w, long from, long to, int width) {
   RowMatrixXf out = RowMatrixXf::Zero(std::max(0L, to - from), width);
-  for (long i = std::max(from, w.begin()); i < std::min(to, w.end()); ++i) out.row(i - from) = w[i];
+  const long a = std::max(from, w.begin()), b = std::min(to, w.end());
+  if (a < b) w.CopyRows(a, b, out, a - from);
   return out;
 }
 
@@ -365,8 +344,9 @@ void EncodeMirrorMeans(State& s);
 RowMatrixXf Context(const Window<Eigen::RowVectorXf>& w, long from, long to, bool repeat_last) {
   const long real_end = std::min(to, w.end());
   const long end = repeat_last ? to : real_end;
-  RowMatrixXf out(std::max(0L, end - from), w[w.end() - 1].size());
-  for (long i = from; i < end; ++i) out.row(i - from) = w[std::min(i, w.end() - 1)];
+  RowMatrixXf out(std::max(0L, end - from), w.width());
+  if (from < real_end) w.CopyRows(from, real_end, out, 0);
+  for (long i = std::max(from, real_end); i < end; ++i) out.row(i - from) = w[w.end() - 1];
   return out;
 }
 
@@ -407,11 +387,11 @@ void EncodeAvailable(State& s) {
     s.sum += zd;
     s.sum_outer.noalias() += zd.transpose() * zd;
     ++s.counted;
-    const Eigen::RowVectorXf previous =
-        s.latent_trailing_sum.size() ? s.latent_trailing_sum[s.latent_trailing_sum.end() - 1]
-                                     : Eigen::RowVectorXf::Zero(z.cols());
     s.latent.push_back(z.row(r));
-    s.latent_trailing_sum.push_back(previous + z.row(r));
+    if (s.latent_trailing_sum.size())
+      s.latent_trailing_sum.push_back(s.latent_trailing_sum[s.latent_trailing_sum.end() - 1] + z.row(r));
+    else
+      s.latent_trailing_sum.push_back(Eigen::RowVectorXf::Zero(z.cols()) + z.row(r));
     for (Track& t : s.tracks) AdvanceTrack(s, t);
   }
   EncodeMirrorMeans(s);
@@ -429,9 +409,10 @@ void EncodeMirrorMeans(State& s) {
     const RowMatrixXf z =
         EncodeWindow(*s.kernels, m, static_cast<int>(s.mirror_next - block_from), count, kMirrorStride);
     for (int r = 0; r < count; ++r) {
-      const Eigen::RowVectorXd previous =
-          s.mirror_prefix.size() ? s.mirror_prefix[s.mirror_prefix.end() - 1] : Eigen::RowVectorXd::Zero(s.sum.size());
-      s.mirror_prefix.push_back(previous + z.row(r).cast<double>());
+      if (s.mirror_prefix.size())
+        s.mirror_prefix.push_back(s.mirror_prefix[s.mirror_prefix.end() - 1] + z.row(r).cast<double>());
+      else
+        s.mirror_prefix.push_back(Eigen::RowVectorXd::Zero(s.sum.size()) + z.row(r).cast<double>());
     }
     s.mirror_next = block_end;
   }
@@ -1034,7 +1015,7 @@ void KeepStanding(State& s, long t, Eigen::RowVectorXf* pose) {
   const int pelvis = s.standing_pelvis, spine = s.standing_spine;
   const Quat chest_side = rotation(pelvis) * rotation(spine);  // the spine in the pelvis's parent
   own += StanceAt(s, source / s.fps);
-  const Eigen::RowVectorXf share = s.masked ? s.decoded_share[t]
+  const Eigen::RowVectorXf share = s.masked ? Eigen::RowVectorXf(s.decoded_share[t])
                                             : Eigen::RowVectorXf::Constant(pose->size(), static_cast<float>(s.strength.At(source / s.fps)));
   *pose += (w * s.standing_channels.cwiseProduct(share)).cwiseProduct(own - *pose);
   const Quat spine_local = reference[spine].conjugate() * rotation(pelvis).conjugate() * chest_side;
@@ -1481,22 +1462,22 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
 
 std::size_t StreamStylizer::MemoryBytes() const {
   const State& s = *state_;
-  const std::size_t row = sizeof(float) * s.layout->pose_dim(), latent_row = sizeof(float) * s.model->weights.w2.rows();
+  // Every window's buffer as allocated (up to three times what it holds, frame_window.h).
   std::size_t bytes = sizeof(State) + s.foot_lead.capacity() * sizeof(double);
-  bytes += (s.pose.size() + s.mirrored_pose.size() + s.decoded.size()) * row;
-  bytes += (s.latent.size() + s.latent_trailing_sum.size()) * latent_row;
-  bytes += s.source_decoded.size() * row + s.source_hidden.size() * sizeof(float) * s.kernels->hidden();
-  for (const State::Layer& layer : s.layers)
-    bytes += layer.mixed.size() * latent_row + layer.decoder_rows.size() * sizeof(float) * s.kernels->hidden();
-  bytes += (s.x.size() * 4 + s.distance.size() + s.output_at.size() + s.mixed_source.size() * 6) * sizeof(double);
-  bytes += s.reach.size() * sizeof(ArmReachRow) + (s.gesture.size() + s.gesture_raw.size()) * sizeof(std::array<float, 2>) +
-           s.standing.size() * sizeof(float);
+  for (std::size_t b : {s.pose.Bytes(), s.mirrored_pose.Bytes(), s.decoded.Bytes(), s.decoded_share.Bytes(),
+                        s.latent.Bytes(), s.latent_trailing_sum.Bytes(), s.mirror_prefix.Bytes(),
+                        s.source_hidden.Bytes(), s.source_decoded.Bytes(), s.x.Bytes(), s.z.Bytes(), s.heading.Bytes(),
+                        s.height.Bytes(), s.distance.Bytes(), s.output_at.Bytes(), s.reach.Bytes(), s.gesture.Bytes(),
+                        s.gesture_raw.Bytes(), s.standing.Bytes(), s.mixed_source.Bytes(), s.mixed_height.Bytes(),
+                        s.mixed_strength.Bytes(), s.mixed_legs.Bytes(), s.mixed_speed.Bytes(), s.mixed_standing.Bytes()})
+    bytes += b;
+  for (const Window<double>& w : s.track_at) bytes += w.Bytes();
+  for (const State::Layer& layer : s.layers) bytes += layer.mixed.Bytes() + layer.decoder_rows.Bytes();
   for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)
-    bytes += sizeof(Track) + (t.latent.size() + t.coloured.size()) * latent_row +
-             (t.height.size() + t.speed.size() + t.standing.size() + t.source_frame.size()) * sizeof(double) +
-             (t.patches.size() + t.seams.size()) * sizeof(PatchChoice);
+    bytes += sizeof(Track) + t.latent.Bytes() + t.coloured.Bytes() + t.height.Bytes() + t.speed.Bytes() +
+             t.standing.Bytes() + t.source_frame.Bytes() + t.patches.Bytes() + t.seams.Bytes();
   return bytes;
 }
 
