@@ -1,7 +1,7 @@
 // The stream converter's frame windows (engine/src/frame_window.h) against a std::deque doing
-// the same appends and drops: the same items at the same indices, rows aligned as Eigen's heap
-// rows are, a row appended from a view of the window's own rows while the buffer moves, and
-// the memory bounds the header states.
+// the same appends and drops: the same items at the same indices across the rings' ends, rows
+// aligned as Eigen's heap rows are, a row appended from a view of the window's own rows while
+// the ring grows, and the memory bound the header states.
 #include "../engine/src/frame_window.h"
 
 #include <gtest/gtest.h>
@@ -64,16 +64,16 @@ TEST(FrameWindowTest, RowsAreTheDequesRowsAfterAnyAppendsAndDrops) {
         ASSERT_TRUE((out.topRows(2).array() == -1).all());
       }
     });
-    // The header's bound: the buffer holds at most 1.5 times the most rows held at once, plus 8,
+    // The header's bound: the ring holds at most 1.25 times the most rows held at once, plus 16,
     // rows padded to Eigen's alignment (and one row of scratch).
     const long align = EIGEN_MAX_ALIGN_BYTES / static_cast<long>(sizeof(float));
     const long stride = align * ((width + align - 1) / align);
-    EXPECT_LE(window.Bytes(), (static_cast<std::size_t>(1.5 * peak + 8) * stride + width) * sizeof(float))
+    EXPECT_LE(window.Bytes(), (static_cast<std::size_t>(1.25 * peak + 16) * stride + width) * sizeof(float))
         << "width " << width << ", peak " << peak;
   }
 }
 
-TEST(FrameWindowTest, ItemsAreTheDequesItemsAndTheBufferStaysWithinThreeTimesThePeak) {
+TEST(FrameWindowTest, ItemsAreTheDequesItemsAndTheRingStaysWithinItsBound) {
   Window<double> window;
   std::deque<double> reference;
   long base = 0, peak = 0, value = 0;
@@ -93,7 +93,7 @@ TEST(FrameWindowTest, ItemsAreTheDequesItemsAndTheBufferStaysWithinThreeTimesThe
     for (long i = window.begin(); i < window.end(); ++i) ASSERT_EQ(window[i], reference[static_cast<std::size_t>(i - base)]);
     most_bytes = std::max(most_bytes, window.Bytes());
   });
-  EXPECT_LE(most_bytes, 3 * static_cast<std::size_t>(peak) * sizeof(double) + 64);
+  EXPECT_LE(most_bytes, static_cast<std::size_t>(1.25 * peak + 16) * sizeof(double));
   // Dropping past the end drops what is held and moves the base to the end only.
   window.DropBefore(window.end() + 100);
   EXPECT_EQ(window.size(), 0u);

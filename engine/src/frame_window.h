@@ -1,17 +1,12 @@
 // Frames indexed from a moving base (engine-internal, the stream converter's state): items are
 // appended at the end and dropped from the front once nothing needs them, so an endless stream
-// holds a bounded window, and appending and dropping cost O(1) amortised.
+// holds a bounded window. Each window is a ring: appending and dropping cost O(1), and once the
+// ring has reached the window's size nothing is allocated (a std::deque of Eigen rows
+// allocated each frame's row on the heap and freed it when dropped). Rows (Eigen row vectors)
+// are kept in one buffer and read as Eigen::Map views (below).
 //
-// Items are kept in one buffer whose dropped front is skipped. When the buffer is full, the held
-// items move back to its start if the dropped front is at least half as large as they are, and
-// the buffer doubles otherwise: it holds at most three times the most items ever held at once.
-// Rows (Eigen row vectors) are kept in a ring instead, read as Eigen::Map views (below): a
-// stream's windows of pose, latent and hidden rows allocate nothing per frame once they have
-// reached their size (a std::deque of Eigen rows allocated each row on the heap and freed it
-// when dropped).
-//
-// References and views into a window are invalidated by DropBefore, and for items (not rows)
-// by push_back, as for a std::vector.
+// References and views into a window are invalidated by push_back (when the ring grows) and
+// by DropBefore, as for a std::vector.
 #ifndef MOTIONSTYLE_ENGINE_SRC_FRAME_WINDOW_H_
 #define MOTIONSTYLE_ENGINE_SRC_FRAME_WINDOW_H_
 
@@ -25,43 +20,56 @@
 
 namespace motionstyle {
 
+// Slots a ring grows to when every one of its `slots` holds an item: a quarter more, and at
+// least 16 more, so a window reaches its size in a few steps and holds at most 1.25 times the
+// most items it ever held at once, plus 16.
+inline long GrownSlots(long slots) { return slots + slots / 4 + 16; }
+
 template <typename T>
 class Window {
  public:
   Window() = default;
   explicit Window(long base) : base_(base) {}  // the first item pushed is item `base`
   void push_back(T v) {
-    if (items_.size() == items_.capacity() && head_ > 0 && 2 * head_ >= size()) {
-      std::move(items_.begin() + static_cast<long>(head_), items_.end(), items_.begin());
-      items_.erase(items_.end() - static_cast<long>(head_), items_.end());
+    if (count_ == static_cast<long>(slots_.size())) {
+      std::vector<T> grown(static_cast<std::size_t>(GrownSlots(count_)));
+      for (long k = 0; k < count_; ++k) grown[static_cast<std::size_t>(k)] = std::move(At(k));
+      slots_.swap(grown);
       head_ = 0;
     }
-    items_.push_back(std::move(v));
+    At(count_) = std::move(v);
+    ++count_;
   }
   long begin() const { return base_; }
-  long end() const { return base_ + static_cast<long>(size()); }
-  std::size_t size() const { return items_.size() - head_; }
-  const T& operator[](long i) const { return items_[head_ + static_cast<std::size_t>(i - base_)]; }
-  T& operator[](long i) { return items_[head_ + static_cast<std::size_t>(i - base_)]; }
+  long end() const { return base_ + count_; }
+  std::size_t size() const { return static_cast<std::size_t>(count_); }
+  const T& operator[](long i) const { return At(i - base_); }
+  T& operator[](long i) { return At(i - base_); }
   // Drops every item before `i`.
   void DropBefore(long i) {
-    const std::size_t n = static_cast<std::size_t>(std::clamp(i - base_, 0L, static_cast<long>(size())));
-    head_ += n;
-    base_ += static_cast<long>(n);
+    const long n = std::clamp(i - base_, 0L, count_);
+    head_ = slots_.empty() ? 0 : (head_ + n) % static_cast<long>(slots_.size());
+    count_ -= n;
+    base_ += n;
   }
-  std::size_t Capacity() const { return items_.capacity(); }
-  // The buffer's bytes (not what an item owns on the heap).
-  std::size_t Bytes() const { return items_.capacity() * sizeof(T); }
+  // The ring's bytes (not what an item owns on the heap).
+  std::size_t Bytes() const { return slots_.size() * sizeof(T); }
 
  private:
-  std::vector<T> items_;
-  std::size_t head_ = 0;  // items_[0, head_) are dropped
+  // The held item at offset k (0 <= k <= count_ < slots).
+  T& At(long k) { return slots_[Wrap(head_ + k)]; }
+  const T& At(long k) const { return slots_[Wrap(head_ + k)]; }
+  std::size_t Wrap(long at) const {
+    const long n = static_cast<long>(slots_.size());
+    return static_cast<std::size_t>(at >= n ? at - n : at);
+  }
+  std::vector<T> slots_;
+  long head_ = 0, count_ = 0;  // count_ items from slot head_ on, wrapping at the end
   long base_ = 0;
 };
 
 // Rows of one width (Eigen row vectors of floats or doubles) in a ring: row i is a view
-// (Eigen::Map) into one buffer, which grows by half when every slot holds a row, so it holds at
-// most 1.5 times the most rows held at once, plus a few. Each row starts on Eigen's largest
+// (Eigen::Map) into one buffer, which grows as GrownSlots says. Each row starts on Eigen's largest
 // alignment, as a heap-allocated Eigen row does, so Eigen's vectorised loops split a row as
 // they split a heap row's.
 template <typename Scalar>
@@ -85,7 +93,7 @@ class Window<Eigen::Matrix<Scalar, 1, Eigen::Dynamic, Eigen::RowMajor>> {
     assert(v.size() == width_);
     if (rows_ == slots_) {
       scratch_ = v;  // evaluated before the rows it may read move
-      Grow(slots_ + slots_ / 2 + 8);
+      Grow(GrownSlots(slots_));
       RowMap(Slot(rows_), width_) = scratch_;
     } else {
       RowMap(Slot(rows_), width_) = v;
