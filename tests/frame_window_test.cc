@@ -26,6 +26,19 @@ void RandomWalk(int steps, unsigned seed, Check check) {
   }
 }
 
+// Drops `drop` items from the front of the window and of its reference (fewer when they hold
+// fewer), after noting the most they held; both must then hold the same count from `base`.
+template <typename W, typename D>
+void DropFront(W& window, D& reference, int drop, long* base, long* peak) {
+  *peak = std::max(*peak, static_cast<long>(reference.size()));
+  const long dropped = std::min<long>(drop, static_cast<long>(reference.size()));
+  window.DropBefore(window.begin() + drop);
+  for (long d = 0; d < dropped; ++d) reference.pop_front();
+  *base += dropped;
+  ASSERT_EQ(window.begin(), *base);
+  ASSERT_EQ(window.size(), reference.size());
+}
+
 TEST(FrameWindowTest, RowsAreTheDequesRowsAfterAnyAppendsAndDrops) {
   for (const int width : {1, 7, 32, 63, 256}) {
     RowWindow window(5);
@@ -44,13 +57,7 @@ TEST(FrameWindowTest, RowsAreTheDequesRowsAfterAnyAppendsAndDrops) {
         }
         reference.push_back(row);
       }
-      peak = std::max(peak, static_cast<long>(reference.size()));
-      const long dropped = std::min<long>(drop, static_cast<long>(reference.size()));
-      window.DropBefore(window.begin() + drop);
-      for (long d = 0; d < dropped; ++d) reference.pop_front();
-      base += dropped;
-      ASSERT_EQ(window.begin(), base);
-      ASSERT_EQ(window.size(), reference.size());
+      DropFront(window, reference, drop, &base, &peak);
       for (long i = window.begin(); i < window.end(); ++i) {
         ASSERT_EQ(window[i], reference[static_cast<std::size_t>(i - base)]) << "width " << width << ", row " << i;
         ASSERT_EQ(reinterpret_cast<std::uintptr_t>(window[i].data()) % EIGEN_MAX_ALIGN_BYTES, 0u);
@@ -83,13 +90,7 @@ TEST(FrameWindowTest, ItemsAreTheDequesItemsAndTheRingStaysWithinItsBound) {
       window.push_back(static_cast<double>(value));
       reference.push_back(static_cast<double>(value++));
     }
-    peak = std::max(peak, static_cast<long>(reference.size()));
-    const long dropped = std::min<long>(drop, static_cast<long>(reference.size()));
-    window.DropBefore(window.begin() + drop);
-    for (long d = 0; d < dropped; ++d) reference.pop_front();
-    base += dropped;
-    ASSERT_EQ(window.begin(), base);
-    ASSERT_EQ(window.end(), base + static_cast<long>(reference.size()));
+    DropFront(window, reference, drop, &base, &peak);
     for (long i = window.begin(); i < window.end(); ++i) ASSERT_EQ(window[i], reference[static_cast<std::size_t>(i - base)]);
     most_bytes = std::max(most_bytes, window.Bytes());
   });
