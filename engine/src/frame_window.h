@@ -69,9 +69,9 @@ class Window {
 };
 
 // Rows of one width (Eigen row vectors of floats or doubles) in a ring: row i is a view
-// (Eigen::Map) into one buffer, which grows as GrownSlots says. Each row starts on Eigen's largest
-// alignment, as a heap-allocated Eigen row does, so Eigen's vectorised loops split a row as
-// they split a heap row's.
+// (Eigen::Map) into one buffer, which grows as GrownSlots says. Each row starts on Eigen's
+// largest alignment, as a heap-allocated Eigen row does, so Eigen's vectorised loops split a
+// row as they split a heap row's.
 template <typename Scalar>
 class Window<Eigen::Matrix<Scalar, 1, Eigen::Dynamic, Eigen::RowMajor>> {
  public:
@@ -112,7 +112,8 @@ class Window<Eigen::Matrix<Scalar, 1, Eigen::Dynamic, Eigen::RowMajor>> {
     assert(begin() <= from && from <= to && to <= end());
     for (long i = from; i < to;) {
       const long at = (head_ + i - base_) % std::max(slots_, 1L), n = std::min(to - i, slots_ - at);
-      out.middleRows(out_row + i - from, n) = RowsMap(data_.data() + at * stride_, n, width_, Eigen::OuterStride<>(stride_));
+      out.middleRows(out_row + i - from, n) =
+          RowsMap(data_.data() + at * stride_, n, width_, Eigen::OuterStride<>(stride_));
       i += n;
     }
   }

@@ -1462,7 +1462,7 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
 
 std::size_t StreamStylizer::MemoryBytes() const {
   const State& s = *state_;
-  // Every window's buffer as allocated (up to three times what it holds, frame_window.h).
+  // Every window as allocated: a ring, at most a quarter more than it ever held plus 16 slots (frame_window.h).
   std::size_t bytes = sizeof(State) + s.foot_lead.capacity() * sizeof(double);
   for (std::size_t b : {s.pose.Bytes(), s.mirrored_pose.Bytes(), s.decoded.Bytes(), s.decoded_share.Bytes(),
                         s.latent.Bytes(), s.latent_trailing_sum.Bytes(), s.mirror_prefix.Bytes(),
