@@ -49,7 +49,9 @@ TEST(FrameWindowTest, RowsAreTheDequesRowsAfterAnyAppendsAndDrops) {
         Eigen::RowVectorXf row = Eigen::RowVectorXf::LinSpaced(width, static_cast<float>(value), value + 1.0f);
         ++value;
         if (!reference.empty() && p % 2 == 1) {
-          // From a view of the window's own newest row: it must survive the buffer moving.
+          // From a view of the window's own newest row: it must survive the ring growing. The
+          // old ring is freed by then, so a push_back that read the view after growing would
+          // mostly still see the right values here; ASan (CI's sanitizer stage) sees the read.
           row = reference.back() + row;
           window.push_back(window[window.end() - 1] + Eigen::RowVectorXf::LinSpaced(width, value - 1.0f, value + 0.0f));
         } else {
