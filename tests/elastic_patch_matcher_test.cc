@@ -2,6 +2,8 @@
 // window sampled, flattened and compared with every flattened bank patch by cosine similarity.
 #include "motionstyle/elastic_patch_matcher.h"
 
+#include "../engine/src/row_product.h"
+
 #include <limits>
 #include <random>
 
@@ -102,6 +104,40 @@ TEST(ChooseElasticPatch, PicksTheBestLengthAndPatchWithTheTempoPrior) {
     EXPECT_EQ(got.source_start, start);
     EXPECT_EQ(got.source_length, best_length) << "tempo weight " << weight;
     EXPECT_EQ(got.bank_patch, best_patch) << "tempo weight " << weight;
+  }
+}
+
+// The search streams the bank's prepared transpose (StyleBank::search_weights); a bank put
+// together without it (or whose latents changed shape since) is laid out by the search
+// itself, with the same results.
+TEST(MatchWindows, WithOrWithoutTheBanksPreparedProductTheSameChoices) {
+  const StyleBank bank = RandomBank(60, 12, 8, 9);
+  ASSERT_NE(bank.search_weights, nullptr);
+  EXPECT_EQ(bank.search_weights->rows(), 12);
+  EXPECT_EQ(bank.search_weights->cols(), 120);
+  EXPECT_EQ(WithPatchFrames(bank, 6).search_weights, bank.search_weights);  // shared, not laid out again
+  StyleBank bare = bank;
+  bare.search_weights.reset();
+  StyleBank stale = bank;
+  stale.whitened = (-bank.whitened.topRows(100)).eval();  // other latents, 50 + 50 frames: the product no longer fits
+  stale.clip_frames = 50;
+  StyleBank stale_rebuilt = WithPatchFrames(stale, 8);
+  stale.patch_start = stale_rebuilt.patch_start, stale.patch_norm = stale_rebuilt.patch_norm;
+  const RowMatrixXf source = RandomSequence(90, 12, 10);
+  std::vector<double> frames;
+  for (int w = 0; w < 9; ++w)
+    for (int i = 0; i < 8; ++i) frames.push_back(w * 9.25 + i * 1.05);
+  const std::vector<PatchChoice> prepared = MatchWindows(source, frames, bank), laid_out = MatchWindows(source, frames, bare);
+  ASSERT_EQ(prepared.size(), laid_out.size());
+  for (std::size_t w = 0; w < prepared.size(); ++w) {
+    EXPECT_EQ(prepared[w].bank_patch, laid_out[w].bank_patch) << "window " << w;
+    EXPECT_EQ(prepared[w].similarity, laid_out[w].similarity) << "window " << w;
+  }
+  const std::vector<PatchChoice> shrunk = MatchWindows(source, frames, stale);
+  for (std::size_t w = 0; w < shrunk.size(); ++w) {
+    const Brute want = BruteForce(source, frames.data() + w * 8, stale);
+    EXPECT_EQ(shrunk[w].bank_patch, want.patch) << "window " << w;
+    EXPECT_NEAR(shrunk[w].similarity, want.similarity, 1e-5f) << "window " << w;
   }
 }
 

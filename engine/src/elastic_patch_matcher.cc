@@ -8,6 +8,8 @@
 
 #include <omp.h>
 
+#include "row_product.h"
+
 namespace motionstyle {
 namespace {
 
@@ -28,26 +30,36 @@ struct BestMatch {
 // has, with any bank patch, the dot product sum_i (1 - a_i) G[f_i, p + i] + a_i G[f_i + 1, p + i]
 // (linear interpolation is linear): 2 L multiply-adds per pair instead of L x latent, one
 // small product shared by every candidate length, and no flattened copy of the bank's
-// patches.
+// patches. The product streams the bank's own prepared transpose (StyleBank::search_weights),
+// so a search of a few rows, as a stream makes, does not repack the bank first.
 class SourceBankProducts {
  public:
-  SourceBankProducts(const RowMatrixXf& source, const StyleBank& bank) : source_(source), bank_(bank) {}
+  SourceBankProducts(const RowMatrixXf& source, const StyleBank& bank) : source_(source) {
+    if (bank.search_weights && bank.search_weights->rows() == bank.whitened.cols() &&
+        bank.search_weights->cols() == bank.whitened.rows()) {
+      weights_ = bank.search_weights.get();
+    } else {
+      own_weights_ = row_product::PreparedWeights(bank.whitened.transpose());
+      weights_ = &own_weights_;
+    }
+  }
 
   // Makes rows lo..hi (inclusive) of G available, with rows after them when they fit.
   void Cover(int lo, int hi) {
     if (rows_ > 0 && lo >= first_ && hi < first_ + rows_) return;
-    const Eigen::Index columns = std::max<Eigen::Index>(1, bank_.whitened.rows());
+    const Eigen::Index columns = std::max<Eigen::Index>(1, weights_->padded_cols());
     const int budget = static_cast<int>(std::max<Eigen::Index>(1, kProductBlockFloats / columns));
     first_ = lo;
     rows_ = std::min(static_cast<int>(source_.rows()) - lo, std::max(hi - lo + 1, budget));
-    g_.resize(rows_, bank_.whitened.rows());
-    g_.noalias() = source_.middleRows(first_, rows_) * bank_.whitened.transpose();
+    g_.resize(rows_, weights_->padded_cols());
+    row_product::RowProduct(source_.row(first_).data(), source_.cols(), rows_, *weights_, g_.data(), g_.cols());
   }
   const float* Row(int r) const { return g_.row(r - first_).data(); }
 
  private:
   const RowMatrixXf& source_;
-  const StyleBank& bank_;
+  const row_product::PreparedWeights* weights_ = nullptr;
+  row_product::PreparedWeights own_weights_;
   RowMatrixXf g_;
   int first_ = 0, rows_ = 0;
 };

@@ -12,6 +12,7 @@
 #include "motionstyle/fnv1a.h"
 #include "motionstyle/gait.h"
 #include "motionstyle/mirror.h"
+#include "row_product.h"
 #include "motionstyle/motion_codec.h"
 
 namespace motionstyle {
@@ -34,6 +35,10 @@ void BuildPatches(StyleBank* bank) {
                                                                static_cast<Eigen::Index>(L) * latent)
                               .norm();
   }
+  // A copy cut into other patches (WithPatchFrames) shares its original's.
+  if (!bank->search_weights || bank->search_weights->cols() != bank->whitened.rows() ||
+      bank->search_weights->rows() != bank->whitened.cols())
+    bank->search_weights = std::make_shared<const row_product::PreparedWeights>(bank->whitened.transpose());
 }
 
 std::vector<double> Values(const Eigen::Ref<const Eigen::MatrixXf>& m) {
@@ -63,7 +68,7 @@ std::size_t StyleBank::MemoryBytes() const {
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
                           whitened.size() + height.size() + speed.size() + standing.size() + arm_reach.size() + mean_pose.size() +
                           patch_norm.size()) +
-         sizeof(int) * patch_start.size();
+         sizeof(int) * patch_start.size() + (search_weights ? search_weights->bytes() : 0);
 }
 
 absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames) {

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,10 @@
 #include "motionstyle/tensor_file.h"
 
 namespace motionstyle {
+
+namespace row_product {
+class PreparedWeights;
+}
 
 // Patch length the method uses: 16 frames at 30 frames/s, scaled with the frame rate.
 int DefaultPatchFrames(double frame_rate);
@@ -65,6 +70,11 @@ struct StyleBank {
   // L x latent values (for cosine similarity). Derived from `whitened`; not serialised.
   std::vector<int> patch_start;
   std::vector<float> patch_norm;
+  // `whitened` transposed and laid out once for the search's products with a source's rows
+  // (row_product.h: no repacking of the bank per search, which a stream's many small
+  // searches paid). Derived with the patches and shared by copies; not serialised. Null in
+  // a bank put together by hand: the search then lays it out itself.
+  std::shared_ptr<const row_product::PreparedWeights> search_weights;
 
   int num_patches() const { return static_cast<int>(patch_start.size()); }
   // Bytes held in memory (what a cache budget counts).
