@@ -274,44 +274,47 @@ ChannelPlan::ChannelPlan(const Bvh& layout) {
     j.rotates = !axes.empty();
     if (axes.size() == 3) j.order = {axes[0], axes[1], axes[2]};
     orders_.push_back(j.order);
-    for (Channel c : joint.channels)
-      if (!IsRotation(c)) j.positioned[Axis(c)] = true;
+    j.rotations_begin = static_cast<int>(rotation_values_.size());
+    for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+      const Channel channel = joint.channels[c];
+      const int value = j.first + static_cast<int>(c);
+      if (IsRotation(channel)) {
+        rotation_values_.push_back(value);
+        rotation_axes_.push_back(static_cast<unsigned char>(Axis(channel)));
+      } else {
+        j.positioned[Axis(channel)] = true;
+        j.position_value[Axis(channel)] = value;
+      }
+    }
+    j.rotations_end = static_cast<int>(rotation_values_.size());
   }
 }
 
 void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* rotations, Vec3* translations) const {
   // Each rotation channel is the quaternion (cos(a / 2), sin(a / 2) axis); the half angles
-  // of a round of joints go to one batched sine and cosine (on the stack for joints of up to
-  // three rotation channels, as files and the wire have them).
-  constexpr std::size_t kJoints = 16;
+  // of a round of joints go to one batched sine and cosine (on the stack for rounds of up to
+  // kJoints joints of three rotation channels, as files and the wire have them). The
+  // channels' places and axes were read once, by the constructor.
+  constexpr std::size_t kJoints = 64;
   absl::InlinedVector<double, 3 * kJoints> half, sin, cos;
   for (std::size_t first = 0; first < joints_.size(); first += kJoints) {
     const std::size_t end = std::min(joints_.size(), first + kJoints);
-    half.clear();
-    for (std::size_t j = first; j < end; ++j) {
-      for (std::size_t c = 0; c < joints_[j].channels.size(); ++c) {
-        if (IsRotation(joints_[j].channels[c])) half.push_back(0.5 * (values[joints_[j].first + c] * kRadiansPerDegree));
-      }
-    }
-    sin.resize(half.size());
-    cos.resize(half.size());
-    SinCosMany(static_cast<int>(half.size()), half.data(), sin.data(), cos.data());
-    std::size_t n = 0;
+    const int begin = joints_[first].rotations_begin;
+    const std::size_t count = static_cast<std::size_t>(joints_[end - 1].rotations_end - begin);
+    half.resize(count);
+    sin.resize(count);
+    cos.resize(count);
+    for (std::size_t i = 0; i < count; ++i) half[i] = 0.5 * (values[rotation_values_[begin + i]] * kRadiansPerDegree);
+    SinCosMany(static_cast<int>(count), half.data(), sin.data(), cos.data());
     for (std::size_t j = first; j < end; ++j) {
       const Joint& joint = joints_[j];
       // The rotation so far times (cos, sin about one axis), the Hamilton product written out
       // for each axis (kept in registers: Eigen's product through an indexed store stalled).
       double w = 1, x = 0, y = 0, z = 0;
-      Vec3 translation = offsets[j];
-      for (std::size_t c = 0; c < joint.channels.size(); ++c) {
-        const Channel channel = joint.channels[c];
-        if (!IsRotation(channel)) {
-          translation[Axis(channel)] = values[joint.first + c];
-          continue;
-        }
-        const double co = cos[n], si = sin[n++];
+      for (int r = joint.rotations_begin; r < joint.rotations_end; ++r) {
+        const double co = cos[r - begin], si = sin[r - begin];
         const double w0 = w, x0 = x, y0 = y, z0 = z;
-        switch (Axis(channel)) {
+        switch (rotation_axes_[r]) {
           case 0:
             w = w0 * co - x0 * si, x = x0 * co + w0 * si, y = y0 * co + z0 * si, z = z0 * co - y0 * si;
             break;
@@ -323,7 +326,11 @@ void ChannelPlan::DecodeFrame(const double* values, const Vec3* offsets, Quat* r
         }
       }
       rotations[j] = Quat(w, x, y, z).normalized();
-      translations[j] = translation;
+      // The offset, with the position channels the joint has in its place.
+      const std::array<int, 3>& position = joint.position_value;
+      translations[j] = Vec3(position[0] >= 0 ? values[position[0]] : offsets[j][0],
+                             position[1] >= 0 ? values[position[1]] : offsets[j][1],
+                             position[2] >= 0 ? values[position[2]] : offsets[j][2]);
     }
   }
 }

@@ -100,8 +100,15 @@ class ChannelPlan {
     bool rotates = false;          // has rotation channels
     EulerOrder order = {0, 1, 2};  // their axes when it does
     std::array<bool, 3> positioned = {false, false, false};
+    // DecodeFrame's reading of it: its rotation channels are rotation_values_ and
+    // rotation_axes_ [rotations_begin, rotations_end); the value of each position axis, -1 for
+    // none (the last channel of an axis when a file repeats one).
+    int rotations_begin = 0, rotations_end = 0;
+    std::array<int, 3> position_value = {-1, -1, -1};
   };
   std::vector<Joint> joints_;
+  std::vector<int> rotation_values_;       // every rotation channel's value, in frame order
+  std::vector<unsigned char> rotation_axes_;  // and its axis
   std::vector<EulerOrder> orders_;  // each joint's order (EulerFromQuats' argument)
   int channels_ = 0;
 };
