@@ -39,10 +39,14 @@ double AutocorrelationPeriod(const double* x, int n, int min_lag, int max_lag, d
     }
     return xx > 0 && yy > 0 ? xy / std::sqrt(xx * yy) : 0.0;
   };
+  // The first local maximum that clears the bar: later peaks are its multiples. Lags are
+  // correlated as the scan reaches them (a stream asks at every decision; the peak comes
+  // early), each one once.
   std::vector<double> r(max_lag + 2);
-  for (int lag = min_lag - 1; lag <= max_lag + 1; ++lag) r[lag] = correlation(lag);
-  // The first local maximum that clears the bar: later peaks are its multiples.
+  r[min_lag - 1] = correlation(min_lag - 1);
+  r[min_lag] = correlation(min_lag);
   for (int lag = min_lag; lag <= max_lag; ++lag) {
+    r[lag + 1] = correlation(lag + 1);
     if (r[lag] < min_correlation || r[lag] < r[lag - 1] || r[lag] < r[lag + 1]) continue;
     const double a = r[lag - 1], b = r[lag], c = r[lag + 1];
     const double curvature = a - 2 * b + c;
