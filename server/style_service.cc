@@ -644,7 +644,7 @@ Status StyleServiceImpl::PushFrames(const v1::Frames& frames, Stream* stream, v1
   if (stream->rig) {
     auto on_model = stream->rig->In(clip);
     if (!on_model.ok()) return Invalid(absl::StrCat("input skeleton: ", on_model.status().message()));
-    if (absl::Status pushed = stream->stylizer->Push(*on_model, &out); !pushed.ok()) return FromAbsl(pushed);
+    if (absl::Status pushed = stream->stylizer->Push(**on_model, &out); !pushed.ok()) return FromAbsl(pushed);
     stream->rig->Out(&out);
   } else if (absl::Status pushed = stream->stylizer->Push(clip, &out); !pushed.ok()) {
     return FromAbsl(pushed);

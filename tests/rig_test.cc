@@ -383,8 +383,10 @@ TEST(RigStreamTest, MessagesGiveTheWholeClipsRetargeting) {
   const Clip whole_in = ToModelRig(*binding, source);
   const Clip whole_out = FromModelRig(*binding, whole_in, source, {});
   for (int first = 0; first < source.num_frames; first += 8) {
-    auto in = stream.In(SubClip(source, first, std::min(first + 8, source.num_frames)));
-    ASSERT_TRUE(in.ok()) << in.status();
+    const Clip message = SubClip(source, first, std::min(first + 8, source.num_frames));
+    auto on_model = stream.In(message);
+    ASSERT_TRUE(on_model.ok()) << on_model.status();
+    const Clip* in = *on_model;
     std::vector<StreamFrame> frames;
     for (int f = 0; f < in->num_frames; ++f) {
       ASSERT_LT(in->rotation(f, 5).angularDistance(whole_in.rotation(first + f, 5)), 1e-12);

@@ -12,14 +12,14 @@ absl::Status RigStream::CheckRig(const Skeleton& skeleton, double frame_rate, co
   return FindRig(RestClip(skeleton, 1, frame_rate), options).status();
 }
 
-absl::StatusOr<Clip> RigStream::In(const Clip& frames) {
+absl::StatusOr<const Clip*> RigStream::In(const Clip& frames) {
   if (!binding_) {
     auto binding = BindRig(model_, frames, options_);
     if (!binding.ok()) return binding.status();
     binding_ = *std::move(binding);
     recent_ = RestClip(frames.skeleton, 0, frames.frame_rate);
   }
-  if (!binding_->retargeted) return frames;  // the model's own skeleton, cm, +Y up
+  if (!binding_->retargeted) return &frames;  // the model's own skeleton, cm, +Y up
   const std::size_t joints = static_cast<std::size_t>(recent_.num_joints());
   recent_.rotations.insert(recent_.rotations.end(), frames.rotations.begin(), frames.rotations.end());
   recent_.translations.insert(recent_.translations.end(), frames.translations.begin(), frames.translations.end());
@@ -31,7 +31,8 @@ absl::StatusOr<Clip> RigStream::In(const Clip& frames) {
     recent_.num_frames = keep_frames_;
     recent_first_ += drop;
   }
-  return ToModelRig(*binding_, frames);
+  on_model_ = ToModelRig(*binding_, frames);
+  return &on_model_;
 }
 
 void RigStream::Out(std::vector<StreamFrame>* frames) {

@@ -26,7 +26,9 @@ class RigStream {
   static absl::Status CheckRig(const Skeleton& skeleton, double frame_rate, const RigOptions& options);
 
   // The message's frames on the model's skeleton; binds on the first call (BindRig's errors).
-  absl::StatusOr<Clip> In(const Clip& frames);
+  // Valid until the next call: `frames` itself when the rig passes through (the model's own
+  // skeleton, cm, +Y up: nothing copied per message), else a clip this stream holds.
+  absl::StatusOr<const Clip*> In(const Clip& frames);
 
   // Stylised frames (on the model's skeleton, as the StreamStylizer gives them) back on the
   // input's rig, in place, standing on the input's floor as the whole clip's would
@@ -41,6 +43,7 @@ class RigStream {
   Clip recent_;             // the input's last frames, on its rig
   long recent_first_ = 0;   // stream index of recent_'s first frame
   FloorFollow floor_;       // FromModelRig's floor, message to message
+  Clip on_model_;           // In's result on a retargeted rig
 };
 
 }  // namespace motionstyle
