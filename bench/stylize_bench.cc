@@ -135,7 +135,8 @@ BENCHMARK(BM_StylizeVariant)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
 
 // The search alone: ours (per patch, one product of its window's rows with the bank's
 // frames, then L interpolated entries per candidate and patch) against direct loops over
-// every candidate, bank patch and value (baseline), same choices.
+// every candidate, bank patch and value (baseline), same choices. Each window is searched
+// on its own, as a stream searches.
 struct SearchCase {
   RowMatrixXf whitened;
   StyleBank bank;
@@ -154,9 +155,18 @@ const SearchCase& Case() {
   return c;
 }
 
+// Arg 0: the bank's prepared transpose (StyleBank::search_weights), as every built bank has;
+// 1: a bank without it, laid out again by each search (what Eigen's GEMM did when it repacked
+// the bank for each product, before the bank kept it).
 void BM_SearchSourceBankProducts(benchmark::State& state) {
   OneCore();
-  const SearchCase& c = Case();
+  const SearchCase& prepared = Case();
+  SearchCase bare;
+  if (state.range(0) == 1) {
+    bare = prepared;
+    bare.bank.search_weights.reset();
+  }
+  const SearchCase& c = state.range(0) == 1 ? bare : prepared;
   const int N = static_cast<int>(c.whitened.rows());
   const int reach = c.search.lengths.back() + 1;
   for (auto _ : state) {
@@ -170,7 +180,7 @@ void BM_SearchSourceBankProducts(benchmark::State& state) {
     benchmark::DoNotOptimize(chosen_total);
   }
 }
-BENCHMARK(BM_SearchSourceBankProducts)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SearchSourceBankProducts)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_SearchDirectLoops(benchmark::State& state) {
   OneCore();
