@@ -123,6 +123,9 @@ TEST(MatchWindows, WithOrWithoutTheBanksPreparedProductTheSameChoices) {
   stale.clip_frames = 50;
   StyleBank stale_rebuilt = WithPatchFrames(stale, 8);
   stale.patch_start = stale_rebuilt.patch_start, stale.patch_norm = stale_rebuilt.patch_norm;
+  EXPECT_TRUE(bank.has_search_weights());
+  EXPECT_FALSE(bare.has_search_weights());
+  EXPECT_FALSE(stale.has_search_weights());
   const RowMatrixXf source = RandomSequence(90, 12, 10);
   std::vector<double> frames;
   for (int w = 0; w < 9; ++w)

@@ -35,8 +35,7 @@ struct BestMatch {
 class SourceBankProducts {
  public:
   SourceBankProducts(const RowMatrixXf& source, const StyleBank& bank) : source_(source) {
-    if (bank.search_weights && bank.search_weights->rows() == bank.whitened.cols() &&
-        bank.search_weights->cols() == bank.whitened.rows()) {
+    if (bank.has_search_weights()) {
       weights_ = bank.search_weights.get();
     } else {
       own_weights_ = row_product::PreparedWeights(bank.whitened.transpose());

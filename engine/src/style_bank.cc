@@ -12,8 +12,8 @@
 #include "motionstyle/fnv1a.h"
 #include "motionstyle/gait.h"
 #include "motionstyle/mirror.h"
-#include "row_product.h"
 #include "motionstyle/motion_codec.h"
+#include "row_product.h"
 
 namespace motionstyle {
 namespace {
@@ -36,8 +36,7 @@ void BuildPatches(StyleBank* bank) {
                               .norm();
   }
   // A copy cut into other patches (WithPatchFrames) shares its original's.
-  if (!bank->search_weights || bank->search_weights->cols() != bank->whitened.rows() ||
-      bank->search_weights->rows() != bank->whitened.cols())
+  if (!bank->has_search_weights())
     bank->search_weights = std::make_shared<const row_product::PreparedWeights>(bank->whitened.transpose());
 }
 
@@ -62,6 +61,10 @@ Tensor F32(std::vector<std::int64_t> shape, std::vector<double> values) {
 int DefaultPatchFrames(double frame_rate) { return std::max(1, static_cast<int>(std::lround(16 * frame_rate / 30))); }
 
 int MinimumPatchFrames(const Model& model) { return (model.weights.kernel + 1) / 2; }
+
+bool StyleBank::has_search_weights() const {
+  return search_weights && search_weights->rows() == whitened.cols() && search_weights->cols() == whitened.rows();
+}
 
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +

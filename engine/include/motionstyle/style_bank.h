@@ -77,6 +77,9 @@ struct StyleBank {
   std::shared_ptr<const row_product::PreparedWeights> search_weights;
 
   int num_patches() const { return static_cast<int>(patch_start.size()); }
+  // Whether search_weights is there and of `whitened`'s shape (transposed): false for a bank
+  // put together by hand, or whose latents were replaced by others of another length.
+  bool has_search_weights() const;
   // Bytes held in memory (what a cache budget counts).
   std::size_t MemoryBytes() const;
 };
