@@ -27,7 +27,7 @@ struct Flags {
 
 void AddFlags(CLI::App& app, Flags& flags) {
   ServerConfig& c = flags.config;
-  app.add_option("--listen", c.listen, "gRPC address HOST:PORT (port 0: any free port)")
+  app.add_option("--listen", c.listen, "gRPC address HOST:PORT (port 0: any free port), or unix:PATH for a Unix domain socket")
       ->envname("MOTIONSTYLE_LISTEN")->capture_default_str();
   app.add_option("--model", c.model_path, "model file")->envname("MOTIONSTYLE_MODEL")->capture_default_str();
   app.add_option("--neutral-prior", c.neutral_prior_path,

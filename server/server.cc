@@ -8,6 +8,7 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "logging.h"
 #include "motionstyle/model_rig.h"
@@ -40,7 +41,10 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
 }
 
 // "HOST:PORT" with the bound port in place of the requested one.
+// `listen` with the port actually bound; a Unix domain socket's address (unix:PATH,
+// unix-abstract:NAME) has no port and is returned as given.
 std::string WithPort(const std::string& listen, int port) {
+  if (absl::StartsWith(listen, "unix:") || absl::StartsWith(listen, "unix-abstract:")) return listen;
   const std::size_t colon = listen.rfind(':');
   return absl::StrCat(colon == std::string::npos ? listen : listen.substr(0, colon), ":", port);
 }

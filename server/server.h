@@ -20,7 +20,7 @@
 namespace motionstyle::server {
 
 struct ServerConfig {
-  std::string listen = "0.0.0.0:50051";  // HOST:PORT; port 0 picks a free one
+  std::string listen = "0.0.0.0:50051";  // HOST:PORT (port 0 picks a free one) or unix:PATH
   // The model: `model` when set (tests share one), else loaded from `model_path`.
   std::shared_ptr<const Model> model;
   std::string model_path;
@@ -45,7 +45,7 @@ class StyleServer {
   ~StyleServer();  // shuts down at once if Shutdown was not called
 
   // The port actually bound (the chosen one when the configuration asked for port 0) and
-  // "HOST:PORT" with it.
+  // "HOST:PORT" with it; a Unix domain socket's address as configured (its port means nothing).
   int port() const { return port_; }
   const std::string& address() const { return address_; }
   // The metrics' HTTP port, 0 when they are not served.

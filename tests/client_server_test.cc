@@ -19,6 +19,8 @@
 #include <string>
 #include <thread>
 
+#include <unistd.h>
+
 #include "loadtest.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/channel_frames.h"
@@ -94,6 +96,26 @@ TEST_F(ClientServerTest, ModelInfoAndHealth) {
   auto health = a_->Health();
   ASSERT_TRUE(health.ok()) << health.status();
   EXPECT_EQ(*health, HealthCheckResponse::SERVING);
+}
+
+// A client next to its engine can reach the server over a Unix domain socket, as gRPC's
+// "unix:PATH" targets do; the server reports that address as given, not "unix:<port>".
+TEST(ClientUnixSocket, ServesAndReportsTheSocketsAddress) {
+  const std::filesystem::path socket =
+      std::filesystem::temp_directory_path() / ("motionstyle-test-" + std::to_string(::getpid()) + ".sock");
+  std::filesystem::remove(socket);
+  server::ServerConfig config;
+  config.listen = "unix:" + socket.string();
+  config.model = SharedModel();
+  auto started = server::StyleServer::Start(config);
+  ASSERT_TRUE(started.ok()) << started.status();
+  EXPECT_EQ((*started)->address(), config.listen);
+  auto info = ConnectTo((*started)->address())->ModelInfo();
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_DOUBLE_EQ(info->frame_rate(), 30);
+  (*started)->Shutdown(absl::Seconds(1));
+  started->reset();
+  std::filesystem::remove(socket);
 }
 
 TEST_F(ClientServerTest, RegisterListGetDelete) {
