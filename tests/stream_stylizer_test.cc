@@ -273,6 +273,21 @@ TEST_F(SyntheticStream, EndlessStreamKeepsMemoryAndWarpBounded) {
   EXPECT_LE(worst_warp, 30 + 2 * 16 + stream->Lookahead());
 }
 
+// A low-latency stream re-cuts its banks; a re-cut copy shares its original's search
+// product, so the stream counts it only when the copy had to lay out its own.
+TEST_F(SyntheticStream, ALowLatencyStreamCountsOnlyTheSearchProductItOwns) {
+  const StyleBank shared = *BuildStyleBank(model, Walk(1.2));
+  StyleBank alone = shared;
+  alone.search_weights = nullptr;  // as a bank put together by hand
+  StreamOptions options;
+  options.low_latency = true;
+  auto sharing = *StreamStylizer::Create(model, {&shared}, {1.0}, options);
+  auto owning = *StreamStylizer::Create(model, {&alone}, {1.0}, options);
+  ASSERT_TRUE(shared.has_search_weights());
+  EXPECT_EQ(owning->MemoryBytes() - sharing->MemoryBytes(), shared.SearchWeightsBytes());
+  EXPECT_GT(shared.SearchWeightsBytes(), 0u);
+}
+
 TEST_F(SyntheticStream, BadFramesAreRefusedAndTheStreamContinues) {
   const StyleBank bank = *BuildStyleBank(model, Walk(2.0));
   auto stream = *StreamStylizer::Create(model, {&bank}, {1.0}, StreamOptions());

@@ -1473,7 +1473,10 @@ std::size_t StreamStylizer::MemoryBytes() const {
     bytes += b;
   for (const Window<double>& w : s.track_at) bytes += w.Bytes();
   for (const State::Layer& layer : s.layers) bytes += layer.mixed.Bytes() + layer.decoder_rows.Bytes();
-  for (const auto& b : s.owned_banks) bytes += b->MemoryBytes();
+  // A re-cut bank shares its original's search product (WithPatchFrames): that is counted
+  // with the original, where the style cache holds it; one laid out for the copy alone is the stream's.
+  for (const auto& b : s.owned_banks)
+    bytes += b->MemoryBytes() - (b->search_weights.use_count() > 1 ? b->SearchWeightsBytes() : 0);
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)
     bytes += sizeof(Track) + t.latent.Bytes() + t.coloured.Bytes() + t.height.Bytes() + t.speed.Bytes() +

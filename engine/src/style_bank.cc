@@ -66,12 +66,14 @@ bool StyleBank::has_search_weights() const {
   return search_weights && search_weights->rows() == whitened.cols() && search_weights->cols() == whitened.rows();
 }
 
+std::size_t StyleBank::SearchWeightsBytes() const { return search_weights ? search_weights->bytes() : 0; }
+
 std::size_t StyleBank::MemoryBytes() const {
   return sizeof(StyleBank) + model_id.size() +
          sizeof(float) * (statistics.mean.size() + statistics.whiten.size() + statistics.colour.size() + 3 * clip_statistics.whiten.size() +
                           whitened.size() + height.size() + speed.size() + standing.size() + arm_reach.size() + mean_pose.size() +
                           patch_norm.size()) +
-         sizeof(int) * patch_start.size() + (search_weights ? search_weights->bytes() : 0);
+         sizeof(int) * patch_start.size() + SearchWeightsBytes();
 }
 
 absl::StatusOr<StyleBank> BuildStyleBank(const Model& model, const Clip& style, int patch_frames) {

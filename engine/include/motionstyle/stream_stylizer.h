@@ -149,8 +149,9 @@ class StreamStylizer {
   int Lookahead() const;
   static int Lookahead(const Model& model, const StreamOptions& options);
 
-  // Bytes this stream holds (history windows, patch state, scratch); bounded whatever the
-  // stream's length.
+  // Bytes this stream holds (history windows, patch state, scratch, a low-latency stream's
+  // re-cut banks less the search product they share with the banks given); bounded whatever
+  // the stream's length.
   std::size_t MemoryBytes() const;
 
   long frames_in() const;

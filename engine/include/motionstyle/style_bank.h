@@ -80,8 +80,10 @@ struct StyleBank {
   // Whether search_weights is there and of `whitened`'s shape (transposed): false for a bank
   // put together by hand, or whose latents were replaced by others of another length.
   bool has_search_weights() const;
-  // Bytes held in memory (what a cache budget counts).
+  // Bytes held in memory (what a cache budget counts), search_weights included; of those,
+  // search_weights' alone (0 without).
   std::size_t MemoryBytes() const;
+  std::size_t SearchWeightsBytes() const;
 };
 
 // The bank of `style` (any frame rate: resampled to the model's; it must have the model's
