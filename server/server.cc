@@ -5,6 +5,14 @@
 #include <sstream>
 #include <utility>
 
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 
@@ -41,6 +49,29 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
 }
 
 // "HOST:PORT" with the bound port in place of the requested one.
+// gRPC removes a Unix domain socket's file before binding to its path, so a second server
+// given the path of a running one would take it over and leave the first unreachable. A
+// socket file that a connection reaches is therefore refused here; one that refuses the
+// connection is what a crashed server left, and gRPC replaces it.
+absl::Status UnixSocketIsFree(const std::string& listen) {
+  if (!absl::StartsWith(listen, "unix:")) return absl::OkStatus();
+  const std::string path = listen.substr(5);
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0 || !S_ISSOCK(st.st_mode)) return absl::OkStatus();
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  if (path.size() >= sizeof(address.sun_path)) return absl::OkStatus();  // gRPC reports the length
+  std::memcpy(address.sun_path, path.c_str(), path.size() + 1);
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  if (fd < 0) return absl::OkStatus();
+  const bool reached = ::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)) == 0;
+  ::close(fd);
+  if (reached)
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", listen,
+                                               ": another process is listening on that socket"));
+  return absl::OkStatus();
+}
+
 // `listen` with the port actually bound; a Unix domain socket's address (unix:PATH,
 // unix-abstract:NAME) has no port and is returned as given.
 std::string WithPort(const std::string& listen, int port) {
@@ -104,6 +135,7 @@ absl::StatusOr<std::unique_ptr<StyleServer>> StyleServer::Start(const ServerConf
 
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  if (absl::Status free = UnixSocketIsFree(config.listen); !free.ok()) return free;
   grpc::ServerBuilder builder;
   builder.AddListeningPort(config.listen, *credentials, &s->port_);
   builder.RegisterService(s->service_.get());

@@ -19,7 +19,13 @@
 #include <string>
 #include <thread>
 
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 
 #include "loadtest.h"
 #include "motionstyle/bvh.h"
@@ -113,6 +119,40 @@ TEST(ClientUnixSocket, ServesAndReportsTheSocketsAddress) {
   auto info = ConnectTo((*started)->address())->ModelInfo();
   ASSERT_TRUE(info.ok()) << info.status();
   EXPECT_DOUBLE_EQ(info->frame_rate(), 30);
+  // A second server on the path of a running one is refused (gRPC would unlink the first's
+  // socket and take the path over); the first keeps serving.
+  auto second = server::StyleServer::Start(config);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(std::string(second.status().message()), ::testing::HasSubstr("another process is listening"));
+  EXPECT_TRUE(ConnectTo((*started)->address())->ModelInfo().ok());
+  (*started)->Shutdown(absl::Seconds(1));
+  started->reset();
+  std::filesystem::remove(socket);
+}
+
+// The socket file a crashed server leaves behind (nothing listening on it) does not stop the
+// next one.
+TEST(ClientUnixSocket, AStaleSocketFileIsReplaced) {
+  const std::filesystem::path socket =
+      std::filesystem::temp_directory_path() / ("motionstyle-stale-" + std::to_string(::getpid()) + ".sock");
+  std::filesystem::remove(socket);
+  {  // a socket bound to the path and closed without removing it, as a killed process leaves it
+    const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+    ASSERT_GE(fd, 0);
+    sockaddr_un address{};
+    address.sun_family = AF_UNIX;
+    std::snprintf(address.sun_path, sizeof(address.sun_path), "%s", socket.c_str());
+    ASSERT_EQ(::bind(fd, reinterpret_cast<const sockaddr*>(&address), sizeof(address)), 0) << std::strerror(errno);
+    ::close(fd);
+  }
+  ASSERT_TRUE(std::filesystem::is_socket(socket));
+  server::ServerConfig config;
+  config.listen = "unix:" + socket.string();
+  config.model = SharedModel();
+  auto started = server::StyleServer::Start(config);
+  ASSERT_TRUE(started.ok()) << started.status();
+  EXPECT_TRUE(ConnectTo((*started)->address())->ModelInfo().ok());
   (*started)->Shutdown(absl::Seconds(1));
   started->reset();
   std::filesystem::remove(socket);
