@@ -1,8 +1,6 @@
 #include "server.h"
 
 #include <chrono>
-#include <fstream>
-#include <sstream>
 #include <utility>
 
 #include <sys/socket.h>
@@ -20,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "logging.h"
 #include "motionstyle/model_rig.h"
+#include "motionstyle/read_file.h"
 #include "motionstyle/style_bank.h"
 
 namespace motionstyle::server {
@@ -27,21 +26,13 @@ namespace {
 
 constexpr char kServiceName[] = "motionstyle.v1.StyleService";
 
-absl::StatusOr<std::string> ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read '", path, "'"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const ServerConfig& config) {
   if (config.tls_cert_file.empty() && config.tls_key_file.empty()) return grpc::InsecureServerCredentials();
   if (config.tls_cert_file.empty() || config.tls_key_file.empty())
     return absl::InvalidArgumentError("TLS needs both a certificate (--tls-cert) and a key (--tls-key)");
-  auto cert = ReadFile(config.tls_cert_file);
+  auto cert = ReadWholeFile(config.tls_cert_file);
   if (!cert.ok()) return cert.status();
-  auto key = ReadFile(config.tls_key_file);
+  auto key = ReadWholeFile(config.tls_key_file);
   if (!key.ok()) return key.status();
   grpc::SslServerCredentialsOptions options;
   options.pem_key_cert_pairs.push_back({*key, *cert});

@@ -1,7 +1,10 @@
 // Durable writes: a crash at each step (a child process that dies there) leaves the old file
-// or the new one, whole, and never a mix; errors name the path.
+// or the new one, whole, and never a mix; errors name the path. And the one file reader
+// (read_file.h): every byte, the limit before reading, errors that name the path.
 #include "motionstyle/durable_file.h"
+#include "motionstyle/read_file.h"
 
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <signal.h>
@@ -11,20 +14,13 @@
 #include <atomic>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 #include <vector>
 
 namespace motionstyle {
 namespace {
 
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+std::string Read(const std::string& path) { return ReadWholeFile(path).value_or(""); }
 
 class DurableFileTest : public ::testing::Test {
  protected:
@@ -111,6 +107,26 @@ TEST_F(DurableFileTest, ErrorsNameThePath) {
   EXPECT_FALSE(status.ok());
   EXPECT_NE(std::string(status.message()).find(nowhere + ": cannot create"), std::string::npos) << status;
   EXPECT_FALSE(std::filesystem::exists(nowhere));
+}
+
+TEST_F(DurableFileTest, ReadWholeFileReadsEveryByteAndRefusesWhatIsTooLarge) {
+  const std::string bytes("a\0b\r\n\xff", 6);
+  ASSERT_TRUE(WriteFileDurably(path_, bytes).ok());
+  absl::StatusOr<std::string> read = ReadWholeFile(path_);
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(*read, bytes);
+  EXPECT_TRUE(ReadWholeFile(path_, 6).ok());  // the limit itself is allowed
+
+  const absl::StatusOr<std::string> large = ReadWholeFile(path_, 5, "Settings::max");
+  ASSERT_FALSE(large.ok());
+  EXPECT_EQ(large.status().code(), absl::StatusCode::kOutOfRange);
+  EXPECT_EQ(large.status().message(), path_ + ":1: expected at most 5 bytes (Settings::max), got 6 bytes");
+
+  const std::string missing = (dir_ / "missing.bin").string();
+  const absl::StatusOr<std::string> none = ReadWholeFile(missing);
+  ASSERT_FALSE(none.ok());
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(none.status().message()), ::testing::StartsWith(missing + ": cannot open"));
 }
 
 }  // namespace

@@ -4,13 +4,12 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "motionstyle/channel_frames.h"
 #include "motionstyle/clip.h"
+#include "motionstyle/read_file.h"
 
 namespace motionstyle {
 
@@ -21,15 +20,6 @@ absl::Status FromGrpcStatus(const grpc::Status& status) {
 }
 
 namespace {
-
-absl::StatusOr<std::string> ReadTextFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) return absl::DataLossError(absl::StrCat(path, ": read error"));
-  return text.str();
-}
 
 double Milliseconds(Clock::duration d) { return std::chrono::duration<double, std::milli>(d).count(); }
 
@@ -137,7 +127,7 @@ absl::StatusOr<std::unique_ptr<Client>> Client::Connect(const std::string& targe
                                                         const ClientOptions& options) {
   std::shared_ptr<grpc::ChannelCredentials> credentials;
   if (!options.tls_root_cert_file.empty()) {
-    auto pem = ReadTextFile(options.tls_root_cert_file);
+    auto pem = ReadWholeFile(options.tls_root_cert_file);
     if (!pem.ok()) return pem.status();
     grpc::SslCredentialsOptions ssl;
     ssl.pem_root_certs = *pem;
@@ -214,7 +204,7 @@ absl::StatusOr<v1::StyleInfo> Client::Register(const v1::RegisterStyleRequest& r
 
 absl::StatusOr<v1::StyleInfo> Client::RegisterStyleFile(const std::string& path, const std::string& name,
                                                         const RigOptions& rig) {
-  auto text = ReadTextFile(path);
+  auto text = ReadWholeFile(path);
   if (!text.ok()) return text.status();
   v1::RegisterStyleRequest request;
   request.set_bvh_text(std::move(*text));

@@ -4,14 +4,13 @@
 #include <array>
 #include <cctype>
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "motionstyle/feature_layout.h"
+#include "motionstyle/read_file.h"
 
 namespace motionstyle {
 namespace {
@@ -461,11 +460,9 @@ bool RoleRequired(Role role) {
 }
 
 absl::StatusOr<std::map<std::string, std::string>> ReadRigMap(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot read the rig map"));
-  std::stringstream text;
-  text << in.rdbuf();
-  nlohmann::json json = nlohmann::json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  absl::StatusOr<std::string> text = ReadWholeFile(path);
+  if (!text.ok()) return absl::Status(text.status().code(), absl::StrCat(text.status().message(), " (the rig map)"));
+  nlohmann::json json = nlohmann::json::parse(*text, nullptr, /*allow_exceptions=*/false);
   if (json.is_discarded() || !json.is_object())
     return Invalid(absl::StrCat(path, ": expected a JSON object of role -> joint name, such as {\"pelvis\": \"Hips\"}"));
   std::map<std::string, std::string> map;

@@ -7,11 +7,11 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "motionstyle/durable_file.h"
 #include "motionstyle/fnv1a.h"
+#include "motionstyle/read_file.h"
 
 #include "absl/strings/str_cat.h"
 
@@ -83,9 +83,9 @@ absl::Status WriteTensorFile(const TensorFile& file, const std::string& path) {
 }
 
 absl::StatusOr<TensorFile> ReadTensorFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot open (", std::strerror(errno), ")"));
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  absl::StatusOr<std::string> read = ReadWholeFile(path);
+  if (!read.ok()) return read.status();
+  const std::string& bytes = *read;
   auto fail = [&](const std::string& what) { return absl::InvalidArgumentError(absl::StrCat(path, ": ", what)); };
   if (bytes.size() < 8) return fail(absl::StrCat("truncated: expected at least 8 bytes, got ", bytes.size()));
   std::uint64_t header_length;
