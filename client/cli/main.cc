@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   std::string server = "localhost:50051", tls_ca, token, lb;
   double deadline = 0;
-  app.add_option("--server", server, "HOST:PORT or a gRPC target such as dns:///name:50051")
+  app.add_option("--server", server, "HOST:PORT or a gRPC target such as dns:///name:50051 or unix:/run/motionstyle.sock")
       ->envname("MOTIONSTYLE_SERVER")
       ->capture_default_str();
   app.add_option("--tls-ca", tls_ca, "PEM root certificate: connect with TLS")->check(CLI::ExistingFile);

@@ -56,7 +56,7 @@ def _same_layout(skeleton: pb.Skeleton, bvh: Bvh) -> bool:
 
 
 class Client:
-    """A client of one server target ("host:port", "dns:///name:port").
+    """A client of one server target ("host:port", "dns:///name:port", "unix:/path.sock").
 
     `token` is sent as "authorization: Bearer <token>"; `deadline` (seconds) bounds every
     call. Errors are grpc.RpcError with the server's status code and message.
