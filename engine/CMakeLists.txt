@@ -44,7 +44,7 @@ endif()
 if(MOTIONSTYLE_FUZZ)
   # The reader alone: its runs stay fast (the request fuzzer, server/fuzz, covers the rest).
   add_executable(bvh_fuzz ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/bvh_fuzz.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/bvh.cc
-                        ${CMAKE_CURRENT_SOURCE_DIR}/src/durable_file.cc)
+                        ${CMAKE_CURRENT_SOURCE_DIR}/src/durable_file.cc ${CMAKE_CURRENT_SOURCE_DIR}/src/read_file.cc)
   target_include_directories(bvh_fuzz PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_compile_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined)
   target_link_options(bvh_fuzz PRIVATE -fsanitize=fuzzer,address,undefined)
