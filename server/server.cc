@@ -39,7 +39,6 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> Credentials(const Serve
   return grpc::SslServerCredentials(options);
 }
 
-// "HOST:PORT" with the bound port in place of the requested one.
 // gRPC removes a Unix domain socket's file before binding to its path, so a second server
 // given the path of a running one would take it over and leave the first unreachable. A
 // socket file that a connection reaches is therefore refused here; one that refuses the
