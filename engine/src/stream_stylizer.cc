@@ -104,6 +104,9 @@ struct Track {
   Window<double> speed;      // the style frames' speed over ground (RootMode::kStyleStride)
   Window<double> standing;   // how much the style frames stand (StyleBank::standing)
   Window<double> source_frame;
+  // Each source frame's gesture weight of each arm against this style's clip (arm_reach.h),
+  // by source frame (ReadGestures).
+  Window<std::array<float, 2>> gesture_raw;
   long final_end = 0;        // output frames [0, final_end) are final
   // Trailing sum over the last `content_window` coloured rows (for the slow part).
   Window<Eigen::RowVectorXf> coloured;
@@ -171,14 +174,17 @@ struct StreamStylizer::State {
   Window<double> x, z, heading, height;
   Window<double> distance;           // travelled along the root's path on the ground
   // The gesture term (keep_gestures): the arms' chains, each source frame's hands, and how
-  // much of a gesture each arm makes at each source frame against the styles (their blend
-  // weights' mix, read as the mixer reaches the frame; then held, ReadGestures).
+  // much of a gesture each arm makes at each source frame against the styles (each style's,
+  // Track::gesture_raw, held over the gesture and mixed by the blend weights as the mixer
+  // reaches the frame, ReadGestures).
   std::optional<ArmChains> arms;
   Window<ArmReachRow> reach;
-  Window<std::array<float, 2>> gesture_raw, gesture;
-  // The standing term (keep_standing): how much each source frame stands (gait.h),
-  // the channels it keeps (the pelvis and the legs), and the rotating rows of the pelvis and
-  // of the spine joint that hangs from it (whose rotation makes up for the pelvis's).
+  Window<std::array<float, 2>> gesture;
+  // How much each source frame stands (gait.h), read when the standing term or a style's
+  // stance needs it (read_standing); for the standing term (keep_standing), the channels it
+  // keeps (the pelvis and the legs), and the rotating rows of the pelvis and of the spine
+  // joint that hangs from it (whose rotation makes up for the pelvis's).
+  bool read_standing = false;
   Window<float> standing;
   Eigen::RowVectorXf standing_channels;
   int standing_pelvis = -1, standing_spine = -1;
@@ -216,6 +222,7 @@ struct StreamStylizer::State {
   std::vector<std::unique_ptr<StyleBank>> owned_banks;  // low latency: banks re-cut to 8 frames
   std::vector<Track> tracks;
   std::vector<Curve> weights;        // over source seconds
+  std::vector<Stance> stances;       // each style's (WeightedStyle::stance)
   Curve strength;
 
   // Mixer, by source frame: the output frame that shows it, and each track's own.
@@ -704,37 +711,52 @@ Eigen::RowVectorXf SlowComponent(const State& s, long f) {
   return average - symmetric.cast<float>();
 }
 
+float StandingAt(const State& s, double f);
+
+// The blend weights at source time `seconds` (read standing there), gated by the styles'
+// stances (WeightedStyle::stance: the ungated weights where every gated one is 0), normalised.
 std::vector<double> NormalisedWeights(const State& s, double seconds) {
   std::vector<double> w(s.weights.size());
   double total = 0;
   for (std::size_t i = 0; i < w.size(); ++i) total += w[i] = std::max(0.0, s.weights[i].At(seconds));
+  if (std::any_of(s.stances.begin(), s.stances.end(), [](Stance t) { return t != Stance::kAny; })) {
+    const double standing = StandingAt(s, seconds * s.fps);
+    std::vector<double> gated = w;
+    double gated_total = 0;
+    for (std::size_t i = 0; i < w.size(); ++i) {
+      if (s.stances[i] == Stance::kStanding) gated[i] *= standing;
+      if (s.stances[i] == Stance::kStepping) gated[i] *= 1 - standing;
+      gated_total += gated[i];
+    }
+    if (gated_total > 0) w.swap(gated), total = gated_total;
+  }
   for (double& v : w) v = total > 0 ? v / total : 1.0 / w.size();
   return w;
 }
 
-// Reads the gesture term of the source frames up to `last`, each once and in order: each
-// arm's gesture weight (arm_reach.h) against every style with a weight, mixed by the blend
-// weights at that frame.
+// Reads the gesture term of the source frames up to `last` (whose standing is read), each
+// once and in order: each arm's gesture weight (arm_reach.h) against each style's clip, as far
+// as the frames go; then the styles' mix by the blend weights at the frame, held over the
+// gesture: the largest within kGestureHold frames back and the encoder's reach ahead (frames a
+// stream always has), so a wave's low points keep the source's arm.
 void ReadGestures(State& s, long last) {
   if (!s.arms) return;
-  // Each frame's own weights, as far as the frames go.
-  for (long f = s.gesture_raw.end(); f < s.reach.end(); ++f) {
+  for (Track& t : s.tracks)
+    for (long f = t.gesture_raw.end(); f < s.reach.end(); ++f)
+      t.gesture_raw.push_back({GestureWeight(t.bank->arm_reach, s.reach[f], 0, s.options.gesture_near, s.options.gesture_far),
+                               GestureWeight(t.bank->arm_reach, s.reach[f], 1, s.options.gesture_near, s.options.gesture_far)});
+  for (long f = s.gesture.end(); f <= last && f < s.reach.end(); ++f) {
     const std::vector<double> w = NormalisedWeights(s, f / s.fps);
     std::array<float, 2> g = {0, 0};
-    for (std::size_t i = 0; i < w.size(); ++i)
-      if (w[i] > 0)
-        for (int arm = 0; arm < 2; ++arm)
-          g[arm] += static_cast<float>(w[i]) * GestureWeight(s.tracks[i].bank->arm_reach, s.reach[f], arm,
-                                                              s.options.gesture_near, s.options.gesture_far);
-    s.gesture_raw.push_back(g);
-  }
-  // Held over the gesture: the largest within kGestureHold frames back and the encoder's
-  // reach ahead (frames a stream always has), so a wave's low points keep the source's arm.
-  for (long f = s.gesture.end(); f <= last && f < s.reach.end(); ++f) {
-    std::array<float, 2> g = {0, 0};
-    const long to = std::min(f + s.encoder_reach, s.gesture_raw.end() - 1);
-    for (long u = std::max(f - kGestureHold, s.gesture_raw.begin()); u <= to; ++u)
-      for (int arm = 0; arm < 2; ++arm) g[arm] = std::max(g[arm], s.gesture_raw[u][arm]);
+    for (long u = f - kGestureHold; u <= f + s.encoder_reach && u < s.reach.end(); ++u) {
+      std::array<float, 2> mixed = {0, 0};
+      for (std::size_t i = 0; i < w.size(); ++i) {
+        const Track& t = s.tracks[i];
+        if (w[i] > 0 && u >= t.gesture_raw.begin())
+          for (int arm = 0; arm < 2; ++arm) mixed[arm] += static_cast<float>(w[i]) * t.gesture_raw[u][arm];
+      }
+      for (int arm = 0; arm < 2; ++arm) g[arm] = std::max(g[arm], mixed[arm]);
+    }
     s.gesture.push_back(g);
   }
 }
@@ -751,7 +773,7 @@ std::array<float, 2> GestureAt(const State& s, double f) {
 // Reads the standing term of the source frames up to `last`, each once and in order, from
 // the frames the foot lead holds (a stream has the encoder's reach ahead of the mixer).
 void ReadStanding(State& s, long last) {
-  if (s.standing_channels.size() == 0) return;
+  if (!s.read_standing) return;
   const long lead_base = s.frames_in - static_cast<long>(s.foot_lead.size());  // frame of foot_lead[0]
   for (long f = s.standing.end(); f <= last && f < s.frames_in; ++f) {
     const long from = std::max(f - kStandingReachFrames, lead_base), to = std::min(f + s.encoder_reach, s.frames_in - 1);
@@ -813,8 +835,8 @@ void Mix(State& s) {
       s.output_at.push_back(0);
       continue;
     }
-    ReadGestures(s, f);
     ReadStanding(s, f);
+    ReadGestures(s, f);
     const double mid = (f - 0.5) / s.fps;
     const Gait gait = GaitAt(s, mid);
     const double a = s.strength.At(mid) * gait.share;
@@ -843,7 +865,7 @@ void Mix(State& s) {
     if (!gait.weights.empty())
       for (long i = 0; i < n; ++i)
         style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
-    const double keep = StandingAt(s, source) * (1 - style_standing);
+    const double keep = s.standing_channels.size() ? StandingAt(s, source) * (1 - style_standing) : 0.0;
     // The styles' strength on the root's height and stride.
     const double e = a * gait.share * (1 - keep);
     const Eigen::RowVectorXf slow = s.options.keep_content ? SlowComponent(s, static_cast<long>(std::lround(source)))
@@ -1129,9 +1151,9 @@ void Trim(State& s) {
     s.height.DropBefore(oldest_needed);
     s.source_hidden.DropBefore(oldest_needed);
     s.source_decoded.DropBefore(oldest_needed);
-    s.reach.DropBefore(oldest_needed);
+    s.reach.DropBefore(oldest_needed - kGestureHold);  // a style added later reads its gestures from there
     s.gesture.DropBefore(oldest_needed);
-    s.gesture_raw.DropBefore(oldest_needed - kGestureHold);
+    for (Track& t : s.tracks) t.gesture_raw.DropBefore(oldest_needed - kGestureHold);
     s.standing.DropBefore(oldest_needed);
     // The style-stride root reads the path from its cursor on (whole clips only); the
     // source root never reads it, and a stream's path must not grow with the stream.
@@ -1308,12 +1330,16 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     s->masked = s->masked || !weighted[i].mask.spec.empty() || !weighted[i].mask.whole_body();
     s->tracks.push_back(std::move(t));
     s->weights.push_back(weighted[i].weight);
+    s->stances.push_back(weighted[i].stance);
     s->track_at.emplace_back();
   }
   s->layers.resize(s->masked ? s->tracks.size() : 1);
   if (options.keep_gestures)
     if (auto arms = FindArmChains(model); arms.ok()) s->arms = *std::move(arms);
   if (options.keep_standing && s->gait_feet.ok()) FindStandingJoints(model, s.get());
+  s->read_standing = s->gait_feet.ok() && (s->standing_channels.size() > 0 ||
+                                           std::any_of(s->stances.begin(), s->stances.end(),
+                                                       [](Stance t) { return t != Stance::kAny; }));
   KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }
@@ -1419,8 +1445,10 @@ int StreamStylizer::AddStyle(const StyleBank* bank) {
   // counted from there; weight 0 until SetWeights moves to it.
   t.origin = t.next_start = std::max(s.output_at.end() - 1, 0L);
   t.target_end = static_cast<double>(t.next_start);
+  t.gesture_raw = Window<std::array<float, 2>>(s.reach.begin());
   s.tracks.push_back(std::move(t));
   s.weights.push_back(Curve::Constant(0));
+  s.stances.push_back(Stance::kAny);
   s.track_at.emplace_back(s.output_at.end());
   KeepTimingWithoutGait(s);
   return static_cast<int>(s.tracks.size()) - 1;
@@ -1468,7 +1496,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
                         s.latent.Bytes(), s.latent_trailing_sum.Bytes(), s.mirror_prefix.Bytes(),
                         s.source_hidden.Bytes(), s.source_decoded.Bytes(), s.x.Bytes(), s.z.Bytes(), s.heading.Bytes(),
                         s.height.Bytes(), s.distance.Bytes(), s.output_at.Bytes(), s.reach.Bytes(), s.gesture.Bytes(),
-                        s.gesture_raw.Bytes(), s.standing.Bytes(), s.mixed_source.Bytes(), s.mixed_height.Bytes(),
+                        s.standing.Bytes(), s.mixed_source.Bytes(), s.mixed_height.Bytes(),
                         s.mixed_strength.Bytes(), s.mixed_legs.Bytes(), s.mixed_speed.Bytes(), s.mixed_standing.Bytes()})
     bytes += b;
   for (const Window<double>& w : s.track_at) bytes += w.Bytes();
@@ -1480,7 +1508,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
   if (s.feet) bytes += s.feet->MemoryBytes() + s.held_source_time.size() * sizeof(double);
   for (const Track& t : s.tracks)
     bytes += sizeof(Track) + t.latent.Bytes() + t.coloured.Bytes() + t.height.Bytes() + t.speed.Bytes() +
-             t.standing.Bytes() + t.source_frame.Bytes() + t.patches.Bytes() + t.seams.Bytes();
+             t.standing.Bytes() + t.source_frame.Bytes() + t.patches.Bytes() + t.seams.Bytes() + t.gesture_raw.Bytes();
   return bytes;
 }
 

@@ -10,6 +10,21 @@
 
 namespace motionstyle {
 
+const char* StanceName(Stance stance) {
+  switch (stance) {
+    case Stance::kStepping: return "stepping";
+    case Stance::kStanding: return "standing";
+    case Stance::kAny: break;
+  }
+  return "any";
+}
+
+absl::StatusOr<Stance> ParseStance(const std::string& name) {
+  for (Stance s : {Stance::kAny, Stance::kStepping, Stance::kStanding})
+    if (name == StanceName(s)) return s;
+  return absl::InvalidArgumentError(absl::StrCat("stance must be any, stepping or standing, got \"", name, "\""));
+}
+
 absl::Status CheckStylizeRequest(const Model& model, const std::vector<WeightedStyle>& styles,
                                  const StylizeOptions& options) {
   auto invalid = [](auto&&... parts) { return absl::InvalidArgumentError(absl::StrCat(parts...)); };

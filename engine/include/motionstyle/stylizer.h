@@ -19,6 +19,7 @@
 // source's proportions.
 #pragma once
 
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -99,12 +100,25 @@ struct StylizeOptions : ConverterOptions {
   Curve strength = Curve::Constant(1);  // 0 = the source's reconstruction, 1 = full style
 };
 
+// Which of the source's frames a style is for. A walking style clip has no standing in it, so
+// a style can be given as two clips: its walk for the frames where the source steps and a
+// standing take of the same style for those where it stands (bench/RESULTS.md, issue 11).
+enum class Stance {
+  kAny,       // every frame (the default)
+  kStepping,  // weight times (1 - standing)
+  kStanding,  // weight times standing
+};
+// "any", "stepping", "standing"; Stance parses them (INVALID_ARGUMENT naming the three).
+const char* StanceName(Stance stance);
+absl::StatusOr<Stance> ParseStance(const std::string& name);
+
 // One style of a mix, with its weight over source time (seconds). Weights are normalised to
 // sum to one at every time.
 struct WeightedStyle {
   WeightedStyle() = default;
-  WeightedStyle(const StyleBank* bank, Curve weight = Curve::Constant(1), BodyMask mask = {})
-      : bank(bank), weight(std::move(weight)), mask(std::move(mask)) {}
+  WeightedStyle(const StyleBank* bank, Curve weight = Curve::Constant(1), BodyMask mask = {},
+                Stance stance = Stance::kAny)
+      : bank(bank), weight(std::move(weight)), mask(std::move(mask)), stance(stance) {}
 
   const StyleBank* bank = nullptr;
   Curve weight = Curve::Constant(1);
@@ -114,6 +128,12 @@ struct WeightedStyle {
   // time (the reconstruction, not the original rotations, so that strength 0 and a mask of
   // nothing agree, and the seam joins two decoder outputs).
   BodyMask mask;
+  // With kStepping or kStanding the weight is gated, per source frame, by how much the source
+  // stands there (gait.h StandingOfLeadRange: 0 while its feet step, 1 where they have not
+  // moved along the heading for half a second), then normalised with the others'. Where every
+  // gated weight is 0 (a source that stands given only a stepping style) the ungated weights
+  // are used, so a frame always has a style. The gesture term reads the gated weights too.
+  Stance stance = Stance::kAny;
 };
 
 struct StylizedClip {
