@@ -177,8 +177,8 @@ TEST_F(ServerTest, GetModelInfoDescribesSkeletonLayoutAndLookahead) {
   low.low_latency = true;
   EXPECT_EQ(info.lookahead_frames(), StreamStylizer::Lookahead(TheModel(), StreamOptions()));
   EXPECT_EQ(info.low_latency_lookahead_frames(), StreamStylizer::Lookahead(TheModel(), low));
-  EXPECT_LE(info.lookahead_frames(), 55);
-  EXPECT_LE(info.low_latency_lookahead_frames(), 23);
+  EXPECT_LE(info.lookahead_frames(), 56);
+  EXPECT_LE(info.low_latency_lookahead_frames(), 24);
   EXPECT_EQ(info.limits().max_concurrent_streams(), server::ServiceOptions().max_streams);
   EXPECT_EQ(info.limits().min_style_frames(), 16);
   EXPECT_FALSE(info.provenance().empty());

@@ -140,13 +140,13 @@ TEST_F(SyntheticStream, LookaheadsMeetTheirBoundsAndAreHonoured) {
   StreamOptions low;
   low.low_latency = true;
   const Model real = *LoadModel(DefaultModelPath());  // the bundled model's kernel and rate
-  EXPECT_LE(StreamStylizer::Lookahead(real, StreamOptions()), 55);
-  EXPECT_LE(StreamStylizer::Lookahead(real, low), 23);
+  EXPECT_LE(StreamStylizer::Lookahead(real, StreamOptions()), 56);
+  EXPECT_LE(StreamStylizer::Lookahead(real, low), 24);
   // The foot clean-up's share (6 output frames each).
   StreamOptions no_feet, low_no_feet = low;
   no_feet.clean_up_feet = low_no_feet.clean_up_feet = false;
-  EXPECT_LE(StreamStylizer::Lookahead(real, no_feet), 48);
-  EXPECT_LE(StreamStylizer::Lookahead(real, low_no_feet), 15);
+  EXPECT_LE(StreamStylizer::Lookahead(real, no_feet), 49);
+  EXPECT_LE(StreamStylizer::Lookahead(real, low_no_feet), 16);
   // A cached 16-frame bank serves low-latency streams too (they re-cut it to 8 frames).
   const StyleBank bank = *BuildStyleBank(model, Walk(2.2));
   for (bool low_latency : {false, true})

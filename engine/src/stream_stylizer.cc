@@ -1478,8 +1478,13 @@ int StreamStylizer::Lookahead(const Model& model, const StreamOptions& options) 
       const bool needs_next = !options.low_latency && i >= L / 2;
       return (k + (needs_next ? 1 : 0)) * length + WindowReach(lengths.back(), L) + encoder;
     };
-    for (int o = 0; o < L; ++o) {
-      const double shown = o * rate;
+    // The mixed time base is the track's grid (output offset o shows source o * rate) only
+    // for one style at full strength: blends, a strength below 1 and the gesture term place
+    // output frames between grid points, so one that needs the track up to offset o can show
+    // a source time just after offset o - 1's (the stream's first frame shows 0). The wait is
+    // counted from the whole source frame shown.
+    for (int o = 0; o <= L; ++o) {
+      const double shown = o == 0 ? 0.0 : std::floor((o - 1) * rate + 1e-9);
       // One more output frame: the mixer places an output frame once the track's next one is final.
       // And the foot clean-up holds it until `foot` later output frames are made.
       worst = std::max(worst, needed(o + decoder + smoothing + 1 + foot) - shown);
