@@ -1,6 +1,7 @@
 // The standing term (ConverterOptions::keep_standing) on the bundled clips: a standing wave
 // against a walking style keeps its feet planted instead of walking on the spot, with the
-// upper body the style's as without the term; a walk is touched only where it stands.
+// upper body the style's as without the term; a walk is touched only where it stands. And a
+// style given as a walk and a standing take (WeightedStyle::stance), each where it belongs.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -148,6 +149,93 @@ TEST_F(Standing, AStyleClipThatStandsKeepsItsOwnLegs) {
 
 TEST_F(Standing, AStandingStreamIsTheOfflineResult) {
   testing::ExpectStreamIsOffline(model, bye, {WeightedStyle(&elderly)});
+}
+
+// A style given as two clips (WeightedStyle::stance): its walk where the source steps, a
+// standing take where it stands. The bundled wave stands in for a standing take of the style.
+struct StancePair : Standing {
+  const StyleBank standing_take = *BuildStyleBank(model, bye);
+  std::vector<WeightedStyle> Pair(const StyleBank& walking) const {
+    return {WeightedStyle(&walking, Curve::Constant(1), {}, Stance::kStepping),
+            WeightedStyle(&standing_take, Curve::Constant(1), {}, Stance::kStanding)};
+  }
+  Clip StylizedWith(const Clip& source, const std::vector<WeightedStyle>& styles, bool clean_up_feet = true) const {
+    StylizeOptions options;
+    options.clean_up_feet = clean_up_feet;
+    return Stylize(model, source, styles, options)->clip;
+  }
+  static double LargestChangeOfAnyJoint(const Clip& a, const Clip& b) {
+    double worst = 0;
+    for (int j = 0; j < a.num_joints(); ++j) worst = std::max(worst, LargestChange(a, b, j));
+    return worst;
+  }
+};
+
+// A source that stands throughout gets what the standing take alone gives it.
+TEST_F(StancePair, AStandingSourceGetsTheStandingTake) {
+  const Clip pair = StylizedWith(bye, Pair(active)), take = StylizedWith(bye, {WeightedStyle(&standing_take)});
+  const Clip walk_only = StylizedWith(bye, {WeightedStyle(&active)});
+  ASSERT_EQ(pair.num_frames, take.num_frames);
+  std::printf("standing wave: the pair against the standing take alone %.2g rad, against the walk alone %.2g\n",
+              LargestChangeOfAnyJoint(pair, take), LargestChangeOfAnyJoint(pair, walk_only));
+  EXPECT_LT(LargestChangeOfAnyJoint(pair, take), 1e-5);
+  EXPECT_GT(LargestChangeOfAnyJoint(pair, walk_only), 0.1);
+}
+
+// A walk: the standing take takes its first standing seconds, the walk the rest. The time base
+// moves where the two clips' timings differ, so frames are compared at the same source time.
+TEST_F(StancePair, AWalkTakesTheStandingTakeOnlyWhereItStands) {
+  StylizeOptions options;
+  options.clean_up_feet = false;
+  const StylizedClip pair = *Stylize(model, walk, Pair(active), options);
+  const StylizedClip alone = *Stylize(model, walk, {WeightedStyle(&active)}, options);
+  // Largest angle of the legs between the two outputs' frames nearest each source time in [from, to).
+  auto legs_apart = [&](double from, double to) {
+    double worst = 0;
+    for (int f = 0; f < pair.clip.num_frames; ++f) {
+      if (pair.source_time[f] < from || pair.source_time[f] >= to) continue;
+      const auto near = std::min_element(alone.source_time.begin(), alone.source_time.end(), [&](double a, double b) {
+        return std::abs(a - pair.source_time[f]) < std::abs(b - pair.source_time[f]);
+      });
+      if (std::abs(*near - pair.source_time[f]) > 0.2 / model.layout.frame_rate) continue;
+      const int g = static_cast<int>(near - alone.source_time.begin());
+      for (const char* joint : {"UpperLeg_L", "LowerLeg_R", "Foot_L"})
+        worst = std::max(worst, pair.clip.rotation(f, Joint(joint)).angularDistance(alone.clip.rotation(g, Joint(joint))));
+    }
+    return worst;
+  };
+  // The walk alone's largest move of those joints in one frame after 3 s: frames up to a fifth
+  // of a frame apart in source time differ by a fifth of it.
+  double step = 0;
+  for (int f = 0; f + 1 < alone.clip.num_frames; ++f)
+    if (alone.source_time[f] >= 3)
+      for (const char* joint : {"UpperLeg_L", "LowerLeg_R", "Foot_L"})
+        step = std::max(step, alone.clip.rotation(f, Joint(joint)).angularDistance(alone.clip.rotation(f + 1, Joint(joint))));
+  const double standing = legs_apart(0, 1.5), walking = legs_apart(3, 1e9);
+  std::printf("walk: legs apart from the walk alone by %.2g rad in its first 1.5 s, %.2g after 3 s (a frame's move %.2g)\n",
+              standing, walking, step);
+  EXPECT_GT(standing, 0.05);
+  EXPECT_LT(walking, 0.25 * step);
+}
+
+// Where every gated weight is 0 (a standing source given only stepping styles), the ungated
+// weights decide: not an even split of the styles.
+TEST_F(StancePair, WithNoStyleForTheFrameTheUngatedWeightsDecide) {
+  const Clip stepping = StylizedWith(bye, {WeightedStyle(&active, Curve::Constant(1), {}, Stance::kStepping),
+                                           WeightedStyle(&elderly, Curve::Constant(0), {}, Stance::kStepping)});
+  EXPECT_LT(LargestChangeOfAnyJoint(stepping, StylizedWith(bye, {WeightedStyle(&active)})), 1e-5);
+}
+
+TEST_F(StancePair, AStreamIsTheOfflineResult) {
+  testing::ExpectStreamIsOffline(model, walk, Pair(elderly));
+}
+
+TEST(Stance, NamesParseAndAnUnknownOneIsRefused) {
+  for (Stance s : {Stance::kAny, Stance::kStepping, Stance::kStanding}) EXPECT_EQ(*ParseStance(StanceName(s)), s);
+  const auto bad = ParseStance("sitting");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(bad.status().message(), "stance must be any, stepping or standing, got \"sitting\"");
 }
 
 }  // namespace
