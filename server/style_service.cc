@@ -22,6 +22,7 @@
 #include "motionstyle/model_rig.h"
 #include "motionstyle/rig_stream.h"
 #include "motionstyle/stream_stylizer.h"
+#include "skeleton_wire.h"
 
 namespace motionstyle::server {
 namespace {
@@ -550,9 +551,7 @@ grpc::ServerBidiReactor<v1::StylizeRequest, v1::StylizeResponse>* StyleServiceIm
 
 Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* stream) {
   if (config.styles_size() == 0) return Invalid("the config names no style");
-  std::vector<const StyleBank*> banks;
-  std::vector<double> weights;
-  std::vector<BodyMask> masks;
+  std::vector<WeightedStyle> weighted;
   bool any_weight = false;
   for (const v1::WeightedStyle& ws : config.styles()) {
     std::shared_ptr<const StoredStyle> style = store_->Get(ws.style_id());
@@ -562,13 +561,14 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
     any_weight |= ws.weight() > 0;
     auto mask = MakeBodyMask(model_, ws.parts());
     if (!mask.ok()) return Invalid(absl::StrCat("style ", ws.style_id(), ": parts: ", mask.status().message()));
-    masks.push_back(*std::move(mask));
-    banks.push_back(&style->bank);
-    weights.push_back(ws.weight());
+    auto stance = StanceFromProto(ws.stance());
+    if (!stance.ok()) return Invalid(absl::StrCat("style ", ws.style_id(), ": ", stance.status().message()));
+    weighted.push_back({&style->bank, Curve::Constant(ws.weight()), *std::move(mask), *stance});
     stream->styles.push_back(std::move(style));
   }
   // All weights unset (0): the styles weigh the same.
-  if (!any_weight) std::fill(weights.begin(), weights.end(), 1.0);
+  if (!any_weight)
+    for (WeightedStyle& w : weighted) w.weight = Curve::Constant(1);
 
   StreamOptions options;
   options.elastic = !config.rigid();
@@ -611,9 +611,6 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   } else {
     stream->layout = default_layout_;
   }
-  std::vector<WeightedStyle> weighted;
-  for (std::size_t i = 0; i < banks.size(); ++i)
-    weighted.push_back({banks[i], Curve::Constant(weights[i]), std::move(masks[i])});
   auto stylizer = StreamStylizer::Create(model_, weighted, Curve::Constant(options.strength), options);
   if (!stylizer.ok()) return FromAbsl(stylizer.status());
   stream->stylizer = *std::move(stylizer);

@@ -392,6 +392,13 @@ TEST_F(ServerTest, LayeredStylesWithALivePartsRampAndTransition) {
   EXPECT_EQ(RunStream(*stub_, ConfigFor(a), source, 5, {{1, one}}).status.error_code(),
             grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_EQ(RunStream(*stub_, config, source, 5, {{1, one}}).status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  // A stance the protocol does not define: INVALID_ARGUMENT naming the style and the three.
+  v1::StylizeConfig odd = ConfigFor(a);
+  odd.mutable_styles(0)->set_stance(static_cast<v1::Stance>(7));
+  const StreamResult stance = RunStream(*stub_, odd, source, 5);
+  EXPECT_EQ(stance.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(stance.status.error_message(),
+            "style " + a + ": stance 7 is not STANCE_ANY (0), STANCE_STEPPING (1) or STANCE_STANDING (2)");
 }
 
 TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {

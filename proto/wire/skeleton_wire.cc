@@ -97,4 +97,23 @@ v1::RigOptions RigOptionsToProto(const RigOptions& options) {
   return out;
 }
 
+absl::StatusOr<Stance> StanceFromProto(int stance) {
+  switch (stance) {
+    case v1::STANCE_ANY: return Stance::kAny;
+    case v1::STANCE_STEPPING: return Stance::kStepping;
+    case v1::STANCE_STANDING: return Stance::kStanding;
+    default: break;
+  }
+  return absl::InvalidArgumentError(absl::StrCat("stance ", stance, " is not STANCE_ANY (0), STANCE_STEPPING (1) or STANCE_STANDING (2)"));
+}
+
+v1::Stance StanceToProto(Stance stance) {
+  switch (stance) {
+    case Stance::kStepping: return v1::STANCE_STEPPING;
+    case Stance::kStanding: return v1::STANCE_STANDING;
+    case Stance::kAny: break;
+  }
+  return v1::STANCE_ANY;
+}
+
 }  // namespace motionstyle

@@ -1,10 +1,11 @@
-// The protocol's skeleton and rig options <-> the engine's types, both ways: the one
+// The protocol's skeleton, rig options and stances <-> the engine's types, both ways: the one
 // conversion the server and the client share.
 #pragma once
 
 #include "absl/status/statusor.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/rig.h"
+#include "motionstyle/stylizer.h"
 #include "motionstyle/v1/style_service.pb.h"
 
 namespace motionstyle {
@@ -23,5 +24,10 @@ absl::StatusOr<Bvh> BvhLayoutFromProto(const v1::Skeleton& skeleton, double fram
 // The protocol's rig options as FindRig's ("" means auto).
 RigOptions RigOptionsFromProto(const v1::RigOptions& options);
 v1::RigOptions RigOptionsToProto(const RigOptions& options);
+
+// A style's stance (WeightedStyle::stance) on the wire; INVALID_ARGUMENT for a value the
+// protocol does not define (naming the three).
+absl::StatusOr<Stance> StanceFromProto(int stance);
+v1::Stance StanceToProto(Stance stance);
 
 }  // namespace motionstyle
