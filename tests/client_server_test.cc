@@ -35,6 +35,7 @@
 #include "motionstyle/synthetic_motion.h"
 #include "server.h"
 #include "synthetic_model.h"
+#include "test_data.h"
 
 namespace motionstyle {
 namespace {
@@ -292,6 +293,31 @@ TEST_F(ClientServerTest, StylizeClipWithALivePartsRamp) {
   }());
   ASSERT_FALSE(refused.ok());
   EXPECT_EQ(refused.status().code(), absl::StatusCode::kInvalidArgument) << refused.status();
+}
+
+// A style given as its walk (stepping) and a standing take (standing), through the client
+// and a real server: a source that stands throughout gets exactly the standing take's output.
+// The bundled wave stands in for the style's standing take.
+TEST_F(ClientServerTest, AStanceGivesAStandingSourceTheStandingTake) {
+  const std::string walk = testing::ExamplePath("dataset-2_walk_active_001.bvh"),
+                    stand = testing::ExamplePath("dataset-1_bye_active_001.bvh");
+  auto source = ReadBvhFile(stand);
+  ASSERT_TRUE(source.ok()) << source.status();
+  auto run = [&](const std::vector<StyleRef>& styles) {
+    auto result = a_->StylizeClip(styles, *source);
+    EXPECT_TRUE(result.ok()) << result.status();
+    return result.ok() ? result->output.motion : MotionMatrix();
+  };
+  const MotionMatrix pair = run({StyleRef(walk, 1, "", Stance::kStepping), StyleRef(stand, 1, "", Stance::kStanding)});
+  const MotionMatrix take = run({StyleRef(stand)});
+  const MotionMatrix walk_only = run({StyleRef(walk)});
+  ASSERT_EQ(pair.rows(), take.rows());
+  ASSERT_EQ(pair.rows(), walk_only.rows());
+  const double to_take = (pair - take).cwiseAbs().maxCoeff(), to_walk = (pair - walk_only).cwiseAbs().maxCoeff();
+  std::printf("standing wave through the server: the pair against the standing take %.2g, against the walk %.2g "
+              "(largest channel difference)\n", to_take, to_walk);
+  EXPECT_LT(to_take, 1e-6);
+  EXPECT_GT(to_walk, 10.0);
 }
 
 TEST_F(ClientServerTest, BlendAndOtherChannelLayout) {

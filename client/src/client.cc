@@ -10,6 +10,7 @@
 #include "motionstyle/channel_frames.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/read_file.h"
+#include "skeleton_wire.h"
 
 namespace motionstyle {
 
@@ -330,6 +331,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     style->set_style_id(*id);
     style->set_weight(ref.weight);
     style->set_parts(ref.parts.empty() && !options.parts_to.empty() ? "whole-body" : ref.parts);
+    style->set_stance(StanceToProto(ref.stance));
   }
   std::vector<TimedControl> controls;
   if (!options.transition_to.empty()) {

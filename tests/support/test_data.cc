@@ -57,7 +57,8 @@ const Model& BundledModel() {
   return model;
 }
 
-Clip ExampleClip(const std::string& name) { return ReadTestClip(MOTIONSTYLE_SOURCE_DIR "/examples/" + name); }
+std::string ExamplePath(const std::string& name) { return MOTIONSTYLE_SOURCE_DIR "/examples/" + name; }
+Clip ExampleClip(const std::string& name) { return ReadTestClip(ExamplePath(name)); }
 
 Clip ReadTestClip(const std::string& path) {
   auto bvh = ReadBvhFile(path);

@@ -29,8 +29,10 @@ const Model& BundledModel();
 // The clip in the BVH file at `path`, or an empty clip and a test failure naming the error.
 Clip ReadTestClip(const std::string& path);
 
-// The bundled demo clip examples/`name` (on the model's skeleton; in every checkout).
+// The bundled demo clip examples/`name` (on the model's skeleton; in every checkout), and
+// its file's path.
 Clip ExampleClip(const std::string& name);
+std::string ExamplePath(const std::string& name);
 
 // Every *.bvh file in DataDir()/rigs (other tools' skeletons), sorted by name.
 std::vector<std::string> RigBvhFiles();

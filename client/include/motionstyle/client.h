@@ -47,6 +47,7 @@
 #include "motionstyle/async_stylize_stream.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/rig.h"
+#include "motionstyle/stylizer.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
 
 namespace motionstyle {
@@ -116,12 +117,15 @@ class StylizeStream {
 // A style for StylizeClip: a registered id ("sty_...") or a BVH file to register first.
 struct StyleRef {
   StyleRef() = default;
-  StyleRef(std::string id_or_file, double weight = 1, std::string parts = "")
-      : id_or_file(std::move(id_or_file)), weight(weight), parts(std::move(parts)) {}
+  StyleRef(std::string id_or_file, double weight = 1, std::string parts = "", Stance stance = Stance::kAny)
+      : id_or_file(std::move(id_or_file)), weight(weight), parts(std::move(parts)), stance(stance) {}
 
   std::string id_or_file;
   double weight = 1;
   std::string parts;  // body parts (WeightedStyle.parts: "lower-body", "legs,arms"); "": the whole body
+  // The source frames it is for (WeightedStyle.stance): a style's walk as kStepping beside a
+  // standing take of it as kStanding.
+  Stance stance = Stance::kAny;
 };
 
 struct StylizeClipOptions {
