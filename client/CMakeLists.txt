@@ -17,7 +17,7 @@ target_include_directories(motionstyle_client_cli PUBLIC ${CMAKE_CURRENT_SOURCE_
 target_link_libraries(motionstyle_client_cli PUBLIC motionstyle_client nlohmann_json::nlohmann_json)
 
 add_executable(motionstyle-client ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-target_link_libraries(motionstyle-client PRIVATE motionstyle_client_cli motionstyle_rig_flags CLI11::CLI11 nlohmann_json::nlohmann_json
+target_link_libraries(motionstyle-client PRIVATE motionstyle_client_cli motionstyle_flags CLI11::CLI11 nlohmann_json::nlohmann_json
                       ${MOTIONSTYLE_ALLOCATOR})
 include(GNUInstallDirs)
 install(TARGETS motionstyle-client RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

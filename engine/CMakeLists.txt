@@ -11,14 +11,15 @@ target_compile_definitions(motionstyle_engine PRIVATE
   MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR="${MOTIONSTYLE_DEFAULT_NEUTRAL_PRIOR}")
 
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/cli/main.cc)
-  # The rig flags (--map, --units, --up) of both command lines, motionstyle's and
-  # motionstyle-client's.
-  add_library(motionstyle_rig_flags STATIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/flags/rig_flags.cc)
-  target_include_directories(motionstyle_rig_flags PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/flags)
-  target_link_libraries(motionstyle_rig_flags PUBLIC motionstyle_engine CLI11::CLI11)
+  # The flags both command lines share, motionstyle's and motionstyle-client's: the rig's
+  # (--map, --units, --up) and the styles' (--stance, one per --style).
+  add_library(motionstyle_flags STATIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/flags/rig_flags.cc
+                                       ${CMAKE_CURRENT_SOURCE_DIR}/cli/flags/style_flags.cc)
+  target_include_directories(motionstyle_flags PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/cli/flags)
+  target_link_libraries(motionstyle_flags PUBLIC motionstyle_engine CLI11::CLI11)
   file(GLOB cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cc)
   add_executable(motionstyle ${cli_sources})
-  target_link_libraries(motionstyle PRIVATE motionstyle_engine motionstyle_rig_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(motionstyle PRIVATE motionstyle_engine motionstyle_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
   # The HTML viewer (render --html): its page and Debian's three.js (libjs-three) embedded at
   # build time, so the binary writes self-contained pages wherever it runs.
   set(viewer_page ${CMAKE_CURRENT_SOURCE_DIR}/cli/viewer/viewer.html)

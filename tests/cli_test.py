@@ -151,6 +151,28 @@ class CommandLineTest(unittest.TestCase):
         # stood it on the target's floor, 4.2 cm too high).
         self.assertLess(abs(statistics.median(hips_heights(back)) - hips), 0.002, "metres: the hips stand as high")
 
+    def test_a_walk_and_a_standing_take_as_one_style(self):
+        # The bundled wave stands throughout: with the active walk as stepping and the wave as
+        # standing take, the output is the wave's own stylisation, not the walk's.
+        wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
+        pair, take, walk = self.path("stance_pair.bvh"), self.path("stance_take.bvh"), self.path("stance_walk.bvh")
+        run("stylize", "--source", wave, "--style", self.style, "--stance", "stepping", "--style", wave,
+            "--stance", "standing", "--out", pair)
+        run("stylize", "--source", wave, "--style", wave, "--out", take)
+        run("stylize", "--source", wave, "--style", self.style, "--out", walk)
+        def motion(path):
+            with open(path) as f:
+                return f.read().split("MOTION")[1]
+        self.assertEqual(motion(pair), motion(take))
+        self.assertNotEqual(motion(pair), motion(walk))
+        for args, expected in ((["--stance", "standing"], "--stance: expected 2 (one per --style, in order), got 1"),
+                               (["--stance", "sitting", "--stance", "any"], "--stance: sitting not in")):
+            with self.subTest(args=args):
+                result = subprocess.run([BIN, "stylize", "--source", wave, "--style", self.style, "--style", wave,
+                                         *args, "--out", self.path("never_stance.bvh")], capture_output=True, text=True)
+                self.assertGreater(result.returncode, 0, "an exit code, not a signal")
+                self.assertIn(expected, result.stderr)
+
     def test_bad_input_is_refused_naming_the_file_and_line(self):
         bad = self.path("bad.bvh")
         with open(bad, "w") as f:

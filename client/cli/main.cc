@@ -20,6 +20,7 @@
 #include "motionstyle/latency_stats.h"
 #include "motionstyle/time_map.h"
 #include "rig_flags.h"
+#include "style_flags.h"
 
 namespace ms = motionstyle;
 
@@ -32,7 +33,7 @@ int Fail(const absl::Status& status) {
 }
 
 struct StylizeArgs {
-  std::vector<std::string> styles, parts, parts_to;
+  std::vector<std::string> styles, parts, parts_to, stances;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
   std::string parts_at = "0", parts_over = "1s";
   std::optional<double> strength;
@@ -60,6 +61,7 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--parts", a->parts,
                   "body parts of each --style, in order (e.g. lower-body, upper-body, legs, arms, left-arm, "
                   "spine-and-head, or joint names, comma-separated); the rest of the body keeps the input's motion");
+  ms::cli::AddStanceOption(cmd, &a->stances);
   cmd->add_option("--parts-to", a->parts_to,
                   "new body parts of each style, in order, ramped live from --parts-at over --parts-over "
                   "(e.g. --parts upper-body --parts-to whole-body); styles without --parts start as whole-body");
@@ -71,12 +73,12 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
 int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<double>& weights) {
   auto input = ms::ReadBvhFile(a.in);
   if (!input.ok()) return Fail(input.status());
-  if (!a.parts.empty() && a.parts.size() != a.styles.size())
-    return Fail(absl::InvalidArgumentError(absl::StrCat("--parts: expected ", a.styles.size(),
-                                                        " (one per --style, in order), got ", a.parts.size())));
+  if (absl::Status s = ms::cli::CheckOnePerStyle("--parts", a.parts.size(), a.styles.size()); !s.ok()) return Fail(s);
+  const auto stances = ms::cli::ParseStances(a.stances, a.styles.size());
+  if (!stances.ok()) return Fail(stances.status());
   std::vector<ms::StyleRef> styles;
   for (std::size_t i = 0; i < a.styles.size(); ++i)
-    styles.push_back({a.styles[i], weights.empty() ? 1 : weights[i], a.parts.empty() ? "" : a.parts[i]});
+    styles.push_back({a.styles[i], weights.empty() ? 1 : weights[i], a.parts.empty() ? "" : a.parts[i], (*stances)[i]});
   ms::StylizeClipOptions options;
   options.strength = a.strength;
   options.rigid = a.rigid;

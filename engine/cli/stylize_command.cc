@@ -14,6 +14,7 @@
 #include "motionstyle/style_bank.h"
 #include "motionstyle/stylizer.h"
 #include "motionstyle/time_map.h"
+#include "style_flags.h"
 
 namespace motionstyle::cli {
 namespace {
@@ -59,7 +60,7 @@ void AddStylizeCommand(CLI::App& app) {
   struct Args {
     std::string source, out, model, transition_to, at = "0", over = "1.5", strength = "1", root = "source",
                 time_map;
-    std::vector<std::string> styles, parts;
+    std::vector<std::string> styles, parts, stances;
     std::vector<double> weights;
     bool rigid = false, no_content = false, no_feet = false, no_gestures = false, no_standing = false;
     StylizeOptions options;
@@ -75,6 +76,7 @@ void AddStylizeCommand(CLI::App& app) {
                       absl::StrJoin(BodyPartNames(), ", ") +
                       " and the model's joint names; joints outside every style's parts keep the source's "
                       "motion (its reconstruction)");
+  AddStanceOption(cmd, &args->stances);
   cmd->add_option("--strength", args->strength, "0..1, or a curve of seconds:value knots such as 0:0,2:1")
       ->capture_default_str();
   cmd->add_option("--transition-to", args->transition_to, "Style BVH to move to during the clip")
@@ -115,12 +117,11 @@ void AddStylizeCommand(CLI::App& app) {
   cmd->add_option("--style-map", args->style_rig.map_path, "Rig map of the style clips (JSON role -> joint name)")
       ->check(CLI::ExistingFile);
   cmd->callback([args] {
-    if (!args->weights.empty() && args->weights.size() != args->styles.size())
-      Fail("--weights: expected " + std::to_string(args->styles.size()) + " values (one per --style), got " +
-           std::to_string(args->weights.size()));
-    if (!args->parts.empty() && args->parts.size() != args->styles.size())
-      Fail("--parts: expected " + std::to_string(args->styles.size()) + " (one per --style, in order), got " +
-           std::to_string(args->parts.size()));
+    for (const auto& [flag, given] : {std::pair<const char*, std::size_t>{"--weights", args->weights.size()},
+                                      {"--parts", args->parts.size()}})
+      if (absl::Status s = CheckOnePerStyle(flag, given, args->styles.size()); !s.ok()) Fail(std::string(s.message()));
+    const auto stances = ParseStances(args->stances, args->styles.size());
+    if (!stances.ok()) Fail(std::string(stances.status().message()));
     const Model model = LoadModelOrExit(args->model);
     Bvh layout;
     const Clip source = LoadClipOrExit(args->source, &layout);
@@ -150,7 +151,7 @@ void AddStylizeCommand(CLI::App& app) {
         mask = *std::move(made);
       }
       styles.push_back({&banks[i], args->transition_to.empty() ? Curve::Constant(w) : Curve::Ramp(w, 0, at, over),
-                        std::move(mask)});
+                        std::move(mask), (*stances)[i]});
     }
     if (!args->transition_to.empty()) styles.push_back({&banks.back(), Curve::Ramp(0, 1, at, over)});
     auto result = Stylize(model, ToModelRig(rig, source), styles, options);
