@@ -3,8 +3,10 @@
 A panel in the 3D view's sidebar (N, tab "Motionstyle"): the server's address, a style clip
 (a BVH file, registered on the server when the button is pressed, or the id of a style
 already registered), the strength, whether the result may change timing (elastic), the body
-parts the style applies to (the rest keeps the source's motion) and whether what the style
-clip has no counterpart for is kept: gestures (a wave, a raised hand) and standing still.
+parts the style applies to (the rest keeps the source's motion), an optional standing take of
+the style (a BVH file: where the source stands it gives the legs and posture, the style clip
+the frames where it steps) and whether what the style clip has no counterpart for is kept:
+gestures (a wave, a raised hand) and standing still.
 "Stylize action" samples the active armature's current action at the server's frame rate, streams it
 through the motionstyle Python client, and keys the result into a new action on the same
 armature, which becomes the active one; the original action is not changed (it gets a fake
@@ -99,6 +101,9 @@ class MotionstyleSettings(bpy.types.PropertyGroup):
     style_file: StringProperty(name="Style clip", subtype="FILE_PATH",
                                description="BVH file whose manner of moving is transferred")
     style_id: StringProperty(name="Style id", description="A style id the server returned (sty_...)")
+    standing_file: StringProperty(name="Standing take", subtype="FILE_PATH",
+                                  description="Optional BVH of the same style standing: where the source stands it "
+                                              "gives the legs and posture, the style clip the frames where it steps")
     strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
                             description="How far to move towards the style: 0 the source, 1 the full style")
     elastic: BoolProperty(name="Elastic", default=True,
@@ -184,6 +189,13 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
             if not style.startswith("sty_"):
                 raise StylizeError(f"expected a registered style id (sty_...), got '{style}'")
 
+        styles, stances = [style], None
+        if settings.standing_file:
+            standing = bpy.path.abspath(settings.standing_file)
+            if not os.path.isfile(standing):
+                raise StylizeError(f"standing take not found: '{standing}' (choose a BVH file in the panel, or clear it)")
+            styles, stances = [style, standing], ["stepping", "standing"]
+
         parts = settings.parts_custom.strip() if settings.parts == "CUSTOM" else settings.parts
         if not parts:
             raise StylizeError("Parts is Custom: name the body parts (e.g. 'legs,Spine') in the panel")
@@ -211,8 +223,9 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
                 clip = motionstyle.Bvh(motionstyle.format_hierarchy(bvh_joints, end_sites), bvh_joints,
                                        1.0 / model_fps, armature_bvh.action_frames(armature, action, joints, times))
                 wm.progress_begin(0, len(times))
-                result = client.stylize_bvh(clip, style, strength=settings.strength, rigid=not settings.elastic,
-                                            parts=None if parts == "whole-body" else [parts],
+                result = client.stylize_bvh(clip, styles, strength=settings.strength, rigid=not settings.elastic,
+                                            parts=None if parts == "whole-body" else [parts] * len(styles),
+                                            stances=stances,
                                             keep_gestures=settings.keep_gestures,
                                             keep_standing=settings.keep_standing, name=f"action '{action.name}'",
                                             on_frame=lambda frame: wm.progress_update(min(frame.index, len(times))))
@@ -232,6 +245,8 @@ class MOTIONSTYLE_OT_stylize_action(bpy.types.Operator):
         styled["motionstyle_strength"] = settings.strength
         styled["motionstyle_elastic"] = settings.elastic
         styled["motionstyle_parts"] = parts
+        styled["motionstyle_standing_take"] = (os.path.splitext(os.path.basename(settings.standing_file))[0]
+                                               if settings.standing_file else "")
         styled["motionstyle_keep_gestures"] = settings.keep_gestures
         styled["motionstyle_keep_standing"] = settings.keep_standing
         styled.use_fake_user = True
@@ -256,6 +271,7 @@ class MOTIONSTYLE_PT_panel(bpy.types.Panel):
         layout.prop(settings, "server")
         layout.prop(settings, "style_source", expand=True)
         layout.prop(settings, "style_file" if settings.style_source == "FILE" else "style_id", text="")
+        layout.prop(settings, "standing_file")
         layout.prop(settings, "strength", slider=True)
         layout.prop(settings, "elastic")
         layout.prop(settings, "parts")

@@ -14,9 +14,9 @@ the Python client gets for the file (rigid and elastic), rotations that differ f
 original, the hips at the same height, and (elastic) the same joint positions as the client's
 output for the file; a registered style id; a scene at 24 frames/s resampled; body parts and the
 gesture switch reaching the server (the new action is the client's output for the file with
-the same parts, or without gesture keeping on a wave, and those differ from the defaults'); the
-server's errors as ERROR reports with no action added. Exits 1 on any failure, so Blender failing to
-start, the zip missing or the server not starting fail the test.
+the same parts, or without gesture keeping on a wave, or with a standing take, and those differ
+from the defaults'); the server's errors as ERROR reports with no action added. Exits 1 on any
+failure, so Blender failing to start, the zip missing or the server not starting fail the test.
 """
 import math
 import os
@@ -134,6 +134,9 @@ class AddonTest(unittest.TestCase):
             # Rigid references for the parts and the gesture switch (the add-on's settings in setUp).
             cls.reference["lower-body"] = client.stylize_bvh(cls.client.read_bvh(SOURCE), STYLE, rigid=True,
                                                              parts=["lower-body"]).frames
+            # The wave with the walk and itself as standing take (its frames all stand).
+            cls.reference["standing take"] = client.stylize_bvh(cls.client.read_bvh(WAVE), [STYLE, WAVE], rigid=True,
+                                                                stances=["stepping", "standing"]).frames
             for gestures, standing in ((True, True), (False, True), (True, False)):
                 cls.reference[("wave", gestures, standing)] = client.stylize_bvh(
                     cls.client.read_bvh(WAVE), STYLE, rigid=True, keep_gestures=gestures, keep_standing=standing).frames
@@ -160,6 +163,7 @@ class AddonTest(unittest.TestCase):
         self.settings.parts_custom = ""
         self.settings.keep_gestures = True
         self.settings.keep_standing = True
+        self.settings.standing_file = ""
 
     def stylize(self, armature):
         """Runs the operator; returns the original action, its snapshot and the new action."""
@@ -365,6 +369,20 @@ class AddonTest(unittest.TestCase):
             print(f"  wave, keep gestures {key[1]}, keep standing {key[2]}: the new action vs the client's "
                   f"output {worst:.4f} cm")
             self.assertLess(worst, 0.5)
+
+    def test_a_standing_take_reaches_the_server(self):
+        self.settings.standing_file = WAVE
+        armature = import_clip(WAVE)
+        _, styled = self.stylize(armature)
+        self.assertEqual(styled["motionstyle_standing_take"], os.path.splitext(os.path.basename(WAVE))[0])
+        worst = self.worst_against(armature, styled, WAVE, self.reference["standing take"])
+        apart = self.worst_between(WAVE, self.reference["standing take"], self.reference[("wave", True, True)])
+        print(f"  wave with a standing take: the new action vs the client's output {worst:.4f} cm; "
+              f"{apart:.1f} cm from the walk alone")
+        self.assertLess(worst, 0.5)
+        self.assertGreater(apart, 5.0)
+        self.settings.standing_file = "/nonexistent/stand.bvh"
+        self.assertIn("standing take not found", self.error(import_clip(WAVE)))
 
     def test_registered_style_id(self):
         with self.client.Client(self.target) as client:

@@ -29,6 +29,8 @@ __all__ = ["Client", "StylizeResult", "Bvh", "BvhError", "Joint", "read_bvh", "p
            "format_hierarchy", "skeleton_proto", "pb"]
 
 MAX_NOT_FOUND_RETRIES = 3
+# The stances stylize_bvh takes, by name (the proto's WeightedStyle.stance).
+_STANCES = {"any": pb.STANCE_ANY, "stepping": pb.STANCE_STEPPING, "standing": pb.STANCE_STANDING}
 
 
 @dataclasses.dataclass
@@ -160,7 +162,7 @@ class Client:
                      rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True, keep_gestures: bool = True,
                      keep_standing: bool = True,
                      frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None,
-                     parts: Optional[Sequence[str]] = None) -> StylizeResult:
+                     parts: Optional[Sequence[str]] = None, stances: Optional[Sequence[str]] = None) -> StylizeResult:
         """Stylises the BVH file `source` (any humanoid rig, at the model's frame rate) with one
         style or a blend (ids, StyleInfos or BVH files, registered first) and writes `out` with
         the source's hierarchy and channels. `rig` maps the source's roles when needed;
@@ -168,9 +170,13 @@ class Client:
         `keep_gestures=False` lets the style take the arms everywhere, waves and raises too;
         `keep_standing=False` lets the style's legs step where the source stands; `parts`
         gives each style its body parts ("lower-body", "legs,arms", ...; the proto's
-        WeightedStyle.parts), the rest of the body keeping the source's motion."""
+        WeightedStyle.parts), the rest of the body keeping the source's motion; `stances`
+        says which source frames each style is for ("any", "stepping" or "standing"; the
+        proto's WeightedStyle.stance): a style's walk as "stepping" beside a standing take of
+        it as "standing" gives the frames where the source stands the standing take."""
         bvh = read_bvh(source)
         result = self.stylize_bvh(bvh, style, weights=weights, strength=strength, rigid=rigid, parts=parts,
+                                  stances=stances,
                                   low_latency=low_latency, clean_up_feet=clean_up_feet, keep_gestures=keep_gestures,
                                   keep_standing=keep_standing,
                                   frames_per_message=frames_per_message, rig=rig, name=source)
@@ -183,7 +189,7 @@ class Client:
                     rigid: bool = False, low_latency: bool = False, clean_up_feet: bool = True, keep_gestures: bool = True,
                     keep_standing: bool = True, frames_per_message: int = 8, rig: Optional[Dict[str, str]] = None, name: str = "the clip",
                     on_frame: Optional[Callable[[pb.OutputFrame], None]] = None,
-                    parts: Optional[Sequence[str]] = None) -> StylizeResult:
+                    parts: Optional[Sequence[str]] = None, stances: Optional[Sequence[str]] = None) -> StylizeResult:
         """stylize_file on a clip in memory (read_bvh, parse_bvh, or built by a tool such as the
         Blender add-on): returns the output frames, in `bvh`'s hierarchy and channel layout,
         without writing a file. `name` labels the clip in error messages; `on_frame` is called
@@ -195,11 +201,16 @@ class Client:
         styles = [style] if isinstance(style, (str, pb.StyleInfo)) else list(style)
         if parts is not None and len(parts) != len(styles):
             raise ValueError(f"parts: expected {len(styles)} (one per style), got {len(parts)}")
+        if stances is not None and len(stances) != len(styles):
+            raise ValueError(f"stances: expected {len(styles)} (one per style), got {len(stances)}")
+        for stance in stances or []:
+            if stance not in _STANCES:
+                raise ValueError(f"stances: expected any, stepping or standing, got {stance!r}")
         config = pb.StylizeConfig(rigid=rigid, low_latency=low_latency, no_foot_cleanup=not clean_up_feet,
                                   no_gesture_keeping=not keep_gestures, no_standing_keeping=not keep_standing)
         for i, s in enumerate(styles):
             config.styles.add(style_id=self._style_id(s), weight=weights[i] if weights else 1.0,
-                              parts=parts[i] if parts else "")
+                              parts=parts[i] if parts else "", stance=_STANCES[stances[i]] if stances else pb.STANCE_ANY)
         if strength is not None:
             config.strength, config.has_strength = strength, True
         if not _same_layout(info.skeleton, bvh):

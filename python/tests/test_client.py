@@ -122,6 +122,22 @@ class ServerTest(unittest.TestCase):
         with self.assertRaises(ValueError):
             self.client.stylize_file(SOURCE, STYLE, out, parts=["legs", "arms"])
 
+    def test_a_walk_and_a_standing_take_as_one_style(self):
+        # The bundled wave stands throughout, so with the walk as "stepping" and the wave as
+        # "standing" the output is the wave's own stylisation.
+        wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
+        out = os.path.join(self.out_dir.name, "stance.bvh")
+        pair = self.client.stylize_file(wave, [STYLE, wave], out, stances=["stepping", "standing"])
+        take = self.client.stylize_file(wave, wave, out)
+        walk = self.client.stylize_file(wave, STYLE, out)
+        self.assertEqual(pair.frames, take.frames)
+        self.assertNotEqual(pair.frames, walk.frames)
+        with self.assertRaises(ValueError) as caught:
+            self.client.stylize_file(wave, [STYLE, wave], out, stances=["stepping", "sitting"])
+        self.assertIn("expected any, stepping or standing, got 'sitting'", str(caught.exception))
+        with self.assertRaises(ValueError):
+            self.client.stylize_file(wave, [STYLE, wave], out, stances=["stepping"])
+
     def test_a_wave_keeps_its_timing_unless_told_not_to(self):
         wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
         frames = len(read_bvh(wave).frames)
