@@ -36,6 +36,8 @@
 
 #include <Eigen/Dense>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/features.h"
@@ -155,6 +157,19 @@ int main(int argc, char** argv) {
   for (const std::string& s : bank_names)
     banks.push_back(OrDie(BuildStyleBank(model, Read(d2 + "/dataset-2_walk_" + s + ".bvh")), s));
   const BodyMask mask = OrDie(MakeBodyMask(model, parts), "--parts");
+  // Each walking style's standing take for the third way below: its dataset-1 bow (a kind
+  // neither raised nor waved, so no source is its own style clip).
+  const std::map<std::string, std::string> dataset1_style = {{"elderly", "old"},       {"active", "active"},
+                                                             {"exhausted", "tired"},   {"feminine", "feminine"},
+                                                             {"masculine", "masculinity"}, {"youthful", "childish"}};
+  std::vector<std::optional<StyleBank>> bows;
+  for (const std::string& s : bank_names) {
+    const auto style = dataset1_style.find(s.substr(0, s.find('_')));
+    const std::vector<std::string> bow =
+        style == dataset1_style.end() ? std::vector<std::string>{}
+                                      : testing::RealTakes("dataset-1", "dataset-1_bow_" + style->second + "_");
+    bows.push_back(bow.empty() ? std::nullopt : std::optional<StyleBank>(OrDie(BuildStyleBank(model, Read(bow[0])), bow[0])));
+  }
   StylizeOptions options;
   options.elastic = !rigid;
   options.keep_gestures = !no_gestures;
@@ -162,11 +177,12 @@ int main(int argc, char** argv) {
   options.gesture_far = far;
   std::printf("gestures against walking styles (%s)%s; the style on the whole body, and on %s only\n",
               styles.c_str(), rigid ? ", rigid" : "", parts.c_str());
-  std::printf("%-10s %-6s %8s %8s %16s %16s\n", "kind", "test", "takes", "gesture", "kept: whole", "kept: parts");
+  std::printf("%-10s %-6s %8s %8s %16s %16s %16s\n", "kind", "test", "takes", "gesture", "kept: whole", "kept: parts",
+              "kept: + bow take");
   std::vector<std::string> gesture_takes;
   for (int is_wave = 0; is_wave < 2; ++is_wave)
     for (const std::string& kind : List(is_wave ? wave : raise)) {
-      int takes = 0, gestures = 0, pairs = 0, kept_whole = 0, kept_parts = 0;
+      int takes = 0, gestures = 0, pairs = 0, kept_whole = 0, kept_parts = 0, pair_pairs = 0, kept_pair = 0;
       for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + kind + "_")) {
         const Clip source = Read(path);
         ++takes;
@@ -176,22 +192,30 @@ int main(int argc, char** argv) {
         ++gestures;
         if (std::find(gesture_takes.begin(), gesture_takes.end(), path) == gesture_takes.end()) gesture_takes.push_back(path);
         for (const StyleBank& bank : banks) {
-          for (int masked = 0; masked < 2; ++masked) {
-            const WeightedStyle style(&bank, Curve::Constant(1), masked ? mask : BodyMask());
-            const Clip out = OrDie(Stylize(model, source, {style}, options), path).clip;
+          const std::size_t b = &bank - banks.data();
+          // The whole body, the style on --parts, and the walk with its bow as standing take.
+          for (int way = 0; way < 3; ++way) {
+            if (way == 2 && !bows[b]) continue;
+            std::vector<WeightedStyle> styles = {WeightedStyle(&bank, Curve::Constant(1), way == 1 ? mask : BodyMask())};
+            if (way == 2)
+              styles = {WeightedStyle(&bank, Curve::Constant(1), {}, Stance::kStepping),
+                        WeightedStyle(&*bows[b], Curve::Constant(1), {}, Stance::kStanding)};
+            const Clip out = OrDie(Stylize(model, source, styles, options), path).clip;
             int hand = waving;
             const double got = is_wave ? WavePeriod(out, joints, &hand) : HandAboveHead(out, joints);
             const bool kept = is_wave ? std::abs(got - want) <= 0.15 * want : got > 0;
-            (masked ? kept_parts : kept_whole) += kept;
+            (way == 0 ? kept_whole : way == 1 ? kept_parts : kept_pair) += kept;
+            pair_pairs += way == 2;
             if (verbose && !kept)
-              std::printf("  lost (%s): %s with %s: source %.2f, output %.2f\n", masked ? "parts" : "whole",
-                          std::filesystem::path(path).stem().c_str(), bank_names[&bank - banks.data()].c_str(), want, got);
+              std::printf("  lost (%s): %s with %s: source %.2f, output %.2f\n",
+                          way == 0 ? "whole" : way == 1 ? "parts" : "+ bow", std::filesystem::path(path).stem().c_str(),
+                          bank_names[b].c_str(), want, got);
           }
           ++pairs;
         }
       }
-      std::printf("%-10s %-6s %8d %8d %9d of %3d %9d of %3d\n", kind.c_str(), is_wave ? "wave" : "raise", takes,
-                  gestures, kept_whole, pairs, kept_parts, pairs);
+      std::printf("%-10s %-6s %8d %8d %9d of %3d %9d of %3d %9d of %3d\n", kind.c_str(), is_wave ? "wave" : "raise",
+                  takes, gestures, kept_whole, pairs, kept_parts, pairs, kept_pair, pair_pairs);
     }
 
   // Do the legs still take the style? The lower body's style distance (style_distance.h on
@@ -207,6 +231,7 @@ int main(int argc, char** argv) {
   for (std::size_t i = 0; i < 20; ++i) (i < 10 ? neutral_clips : walks).push_back(Read(normal[i]));
   std::vector<const Clip*> neutral;
   for (const Clip& c : neutral_clips) neutral.push_back(&c);
+  std::vector<StyleReference> walk_references;  // per bank, for the stance pairs' walks below
   std::printf("\nlower-body style distance (0 = real walks of the style, 1 = normal walks; means over the clips "
               "of at least %d frames)\n%-14s %22s %22s %22s %22s\n", MinimumStyleFrames(model.layout.frame_rate, lower),
               "style", "gestures, gesture term", "gestures, without it", "the gesture sources", "10 normal walks");
@@ -218,6 +243,7 @@ int main(int argc, char** argv) {
     std::vector<const Clip*> reference;
     for (const Clip& c : real) reference.push_back(&c);
     const StyleReference ref = OrDie(BuildStyleReference(model.layout, reference, neutral, lower), "lower-body reference");
+    walk_references.push_back(ref);
     auto measure = [&](const Clip& clip) -> std::optional<double> {
       auto d = StyleFrechetDistance(model.layout, ref, clip);
       return d.ok() ? NormalisedStyleDistance(ref, *d) : std::nullopt;
@@ -252,24 +278,28 @@ int main(int argc, char** argv) {
   // dataset-1's real standing gestures of the style (bow, bye, byebye, guide: one take each;
   // 0 = those, 1 = their normal takes), for the normal takes stylised.
   const std::vector<std::string> standing = {"bow", "bye", "byebye", "guide"};
-  const std::map<std::string, std::string> dataset1_style = {{"elderly", "old"},       {"active", "active"},
-                                                             {"exhausted", "tired"},   {"feminine", "feminine"},
-                                                             {"masculine", "masculinity"}, {"youthful", "childish"}};
   std::vector<Clip> standing_normal;
   for (const std::string& g : standing)
     for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + g + "_normal_")) standing_normal.push_back(Read(path));
   std::vector<const Clip*> standing_neutral;
   for (const Clip& c : standing_normal) standing_neutral.push_back(&c);
   std::printf("\nlower-body style distance against real standing gestures of the style (%zu normal takes of "
-              "bow, bye, byebye, guide; 0 = the style's takes of them, 1 = the normal ones)\n%-14s %22s %22s %22s %22s\n",
+              "bow, bye, byebye, guide; 0 = the style's takes of them, 1 = the normal ones)\n%-14s %22s %22s %22s %22s %22s\n",
               standing_normal.size(), "style", "outputs, gesture term", "outputs, without it", "the style's, left out",
-              "standing style clips");
+              "standing style clips", "walk + standing take");
+  // The walks of the table above (0 = real walks of the style), stylised with the walk alone
+  // and with the walk and each standing take as one style (WeightedStyle::stance).
+  std::vector<std::string> walk_lines;
   for (std::size_t b = 0; b < banks.size(); ++b) {
     const auto style = dataset1_style.find(bank_names[b].substr(0, bank_names[b].find('_')));
     if (style == dataset1_style.end()) continue;
     std::vector<Clip> real;
+    std::vector<std::string> standing_paths;
     for (const std::string& g : standing)
-      for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + g + "_" + style->second + "_")) real.push_back(Read(path));
+      for (const std::string& path : testing::RealTakes("dataset-1", "dataset-1_" + g + "_" + style->second + "_")) {
+        real.push_back(Read(path));
+        standing_paths.push_back(path);
+      }
     auto reference_of = [&](int left_out) {
       std::vector<const Clip*> reference;
       for (std::size_t i = 0; i < real.size(); ++i)
@@ -290,8 +320,8 @@ int main(int argc, char** argv) {
       };
       banks[b].mean_pose = model.normalisation.mean.transpose() + mean_of(real) - mean_of(standing_normal);
     }
-    double sum[4] = {0, 0, 0, 0};
-    int count[4] = {0, 0, 0, 0};
+    double sum[5] = {0, 0, 0, 0, 0};
+    int count[5] = {0, 0, 0, 0, 0};
     auto add = [&](int column, const StyleReference& r, const Clip& clip) {
       auto d = StyleFrechetDistance(model.layout, r, clip);
       const std::optional<double> n = d.ok() ? NormalisedStyleDistance(r, *d) : std::nullopt;
@@ -309,12 +339,33 @@ int main(int argc, char** argv) {
       const StyleReference without_it = reference_of(static_cast<int>(i));
       add(2, without_it, real[i]);
       const StyleBank standing_bank = OrDie(BuildStyleBank(model, real[i]), "standing style clip");
-      for (const Clip& source : standing_normal)
+      const std::vector<WeightedStyle> pair = {WeightedStyle(&banks[b], Curve::Constant(1), {}, Stance::kStepping),
+                                               WeightedStyle(&standing_bank, Curve::Constant(1), {}, Stance::kStanding)};
+      for (const Clip& source : standing_normal) {
         add(3, without_it, OrDie(Stylize(model, source, {WeightedStyle(&standing_bank)}, options), "stylize").clip);
+        add(4, without_it, OrDie(Stylize(model, source, pair, options), "stylize").clip);
+      }
+      // The walks: the walk alone, and with this standing take beside it.
+      double walk_sum[2] = {0, 0};
+      int walk_count[2] = {0, 0};
+      for (const Clip& w : walks)
+        for (int with_take = 0; with_take < 2; ++with_take) {
+          const Clip out = OrDie(Stylize(model, w, with_take ? pair : std::vector<WeightedStyle>{WeightedStyle(&banks[b])}, options),
+                                 "stylize").clip;
+          auto d = StyleFrechetDistance(model.layout, walk_references[b], out);
+          if (const std::optional<double> n = d.ok() ? NormalisedStyleDistance(walk_references[b], *d) : std::nullopt)
+            walk_sum[with_take] += *n, ++walk_count[with_take];
+        }
+      walk_lines.push_back(absl::StrCat(bank_names[b], " + ", std::filesystem::path(standing_paths[i]).stem().string(), ": ",
+                                        absl::StrFormat("%.3f (%d) -> %.3f (%d)", walk_sum[0] / walk_count[0], walk_count[0],
+                                                        walk_sum[1] / walk_count[1], walk_count[1])));
     }
     std::printf("%-14s", bank_names[b].c_str());
-    for (int c = 0; c < 4; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
+    for (int c = 0; c < 5; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
     std::printf("\n");
   }
+  std::printf("\nwalks' lower-body style distance (the first table's reference; %zu normal walks), the walk alone -> "
+              "the walk and a standing take as one style:\n", walks.size());
+  for (const std::string& line : walk_lines) std::printf("  %s\n", line.c_str());
   return 0;
 }
