@@ -13,6 +13,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include <Eigen/Core>
 #include <benchmark/benchmark.h>
@@ -74,6 +75,18 @@ Clip Walk(const std::string& style, int frames) {
   return out;
 }
 
+// dataset-1's first active bow: a standing take of the active style.
+Clip StandingTake() {
+  const char* env = std::getenv("MOTIONSTYLE_DATA");
+  const std::string path = std::string(env && *env ? env : "../shared/data") + "/bandai/dataset-1/dataset-1_bow_active_001.bvh";
+  auto bvh = ReadBvhFile(path);
+  if (!bvh.ok()) {
+    std::fprintf(stderr, "%s\n", std::string(bvh.status().message()).c_str());
+    std::exit(1);
+  }
+  return *ClipFromBvh(*bvh);
+}
+
 void OneCore() {
   omp_set_num_threads(1);
   Eigen::setNbThreads(1);
@@ -126,12 +139,19 @@ void BM_StylizeVariant(benchmark::State& state) {
     case 2: state.SetLabel("no content term, no smoothing"); options.keep_content = false; options.smoothing_frames = 0; break;
     case 3: state.SetLabel("lower-body mask"); break;
     case 4: state.SetLabel("no gesture term"); options.keep_gestures = false; break;
+    case 5: state.SetLabel("the walk and a standing take (stance)"); break;
   }
-  const WeightedStyle style(&bank, Curve::Constant(1),
-                            state.range(0) == 3 ? *MakeBodyMask(DefaultModel(), "lower-body") : BodyMask());
-  for (auto _ : state) benchmark::DoNotOptimize(Stylize(DefaultModel(), source, {style}, options));
+  std::vector<WeightedStyle> styles = {WeightedStyle(&bank, Curve::Constant(1),
+                                                     state.range(0) == 3 ? *MakeBodyMask(DefaultModel(), "lower-body") : BodyMask())};
+  std::optional<StyleBank> standing;
+  if (state.range(0) == 5) {
+    standing = *BuildStyleBank(DefaultModel(), StandingTake());
+    styles = {WeightedStyle(&bank, Curve::Constant(1), {}, Stance::kStepping),
+              WeightedStyle(&*standing, Curve::Constant(1), {}, Stance::kStanding)};
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(Stylize(DefaultModel(), source, styles, options));
 }
-BENCHMARK(BM_StylizeVariant)->DenseRange(0, 4)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StylizeVariant)->DenseRange(0, 5)->Unit(benchmark::kMillisecond);
 
 // The search alone: ours (per patch, one product of its window's rows with the bank's
 // frames, then L interpolated entries per candidate and patch) against direct loops over
