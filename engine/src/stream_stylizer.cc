@@ -223,6 +223,7 @@ struct StreamStylizer::State {
   std::vector<Track> tracks;
   std::vector<Curve> weights;        // over source seconds
   std::vector<Stance> stances;       // each style's (WeightedStyle::stance)
+  bool gated = false;                // a style's stance is not kAny: its weight reads the standing
   Curve strength;
 
   // Mixer, by source frame: the output frame that shows it, and each track's own.
@@ -711,7 +712,14 @@ Eigen::RowVectorXf SlowComponent(const State& s, long f) {
   return average - symmetric.cast<float>();
 }
 
-float StandingAt(const State& s, double f);
+// How much source frame `f` (fractional, within the frames read) stands.
+float StandingAt(const State& s, double f) {
+  if (s.standing.size() == 0) return 0;
+  const long i = std::clamp(static_cast<long>(std::floor(f)), s.standing.begin(), s.standing.end() - 1);
+  if (i + 1 >= s.standing.end()) return s.standing[i];
+  const float a = static_cast<float>(std::clamp(f - i, 0.0, 1.0));
+  return (1 - a) * s.standing[i] + a * s.standing[i + 1];
+}
 
 // The blend weights at source time `seconds` (read standing there), gated by the styles'
 // stances (WeightedStyle::stance: the ungated weights where every gated one is 0), normalised.
@@ -719,7 +727,7 @@ std::vector<double> NormalisedWeights(const State& s, double seconds) {
   std::vector<double> w(s.weights.size());
   double total = 0;
   for (std::size_t i = 0; i < w.size(); ++i) total += w[i] = std::max(0.0, s.weights[i].At(seconds));
-  if (std::any_of(s.stances.begin(), s.stances.end(), [](Stance t) { return t != Stance::kAny; })) {
+  if (s.gated) {
     const double standing = StandingAt(s, seconds * s.fps);
     std::vector<double> gated = w;
     double gated_total = 0;
@@ -728,7 +736,10 @@ std::vector<double> NormalisedWeights(const State& s, double seconds) {
       if (s.stances[i] == Stance::kStepping) gated[i] *= 1 - standing;
       gated_total += gated[i];
     }
-    if (gated_total > 0) w.swap(gated), total = gated_total;
+    if (gated_total > 0) {
+      w.swap(gated);
+      total = gated_total;
+    }
   }
   for (double& v : w) v = total > 0 ? v / total : 1.0 / w.size();
   return w;
@@ -784,15 +795,6 @@ void ReadStanding(State& s, long last) {
     }
     s.standing.push_back(static_cast<float>(StandingOfLeadRange(high - low)));
   }
-}
-
-// How much source frame `f` (fractional, within the frames read) stands.
-float StandingAt(const State& s, double f) {
-  if (s.standing.size() == 0) return 0;
-  const long i = std::clamp(static_cast<long>(std::floor(f)), s.standing.begin(), s.standing.end() - 1);
-  if (i + 1 >= s.standing.end()) return s.standing[i];
-  const float a = static_cast<float>(std::clamp(f - i, 0.0, 1.0));
-  return (1 - a) * s.standing[i] + a * s.standing[i + 1];
 }
 
 // The styles' hold on the gait (timing, root height and stride) at `seconds`: `weights`, the
@@ -1337,9 +1339,8 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
   if (options.keep_gestures)
     if (auto arms = FindArmChains(model); arms.ok()) s->arms = *std::move(arms);
   if (options.keep_standing && s->gait_feet.ok()) FindStandingJoints(model, s.get());
-  s->read_standing = s->gait_feet.ok() && (s->standing_channels.size() > 0 ||
-                                           std::any_of(s->stances.begin(), s->stances.end(),
-                                                       [](Stance t) { return t != Stance::kAny; }));
+  s->gated = std::any_of(s->stances.begin(), s->stances.end(), [](Stance t) { return t != Stance::kAny; });
+  s->read_standing = s->gait_feet.ok() && (s->standing_channels.size() > 0 || s->gated);
   KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
 }

@@ -1,5 +1,5 @@
 // The per-style flags of every command line that takes several --style (motionstyle
-// stylize and motionstyle-client stylize): --stance, and the one-per-style rule it shares
+// stylize, motionstyle-client stylize and blend): --stance, and the one-per-style rule it shares
 // with --parts and --weights. One wording, one set of choices.
 #pragma once
 

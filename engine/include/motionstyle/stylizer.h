@@ -108,7 +108,7 @@ enum class Stance {
   kStepping,  // weight times (1 - standing)
   kStanding,  // weight times standing
 };
-// "any", "stepping", "standing"; Stance parses them (INVALID_ARGUMENT naming the three).
+// "any", "stepping", "standing"; ParseStance reads them back (INVALID_ARGUMENT naming the three).
 const char* StanceName(Stance stance);
 absl::StatusOr<Stance> ParseStance(const std::string& name);
 
@@ -132,7 +132,8 @@ struct WeightedStyle {
   // stands there (gait.h StandingOfLeadRange: 0 while its feet step, 1 where they have not
   // moved along the heading for half a second), then normalised with the others'. Where every
   // gated weight is 0 (a source that stands given only a stepping style) the ungated weights
-  // are used, so a frame always has a style. The gesture term reads the gated weights too.
+  // are used, so a frame always has a style. The gesture term reads the gated weights too. A
+  // model whose feet gait.h cannot find reads every frame as stepping.
   Stance stance = Stance::kAny;
 };
 
