@@ -153,18 +153,25 @@ class CommandLineTest(unittest.TestCase):
 
     def test_a_walk_and_a_standing_take_as_one_style(self):
         # The bundled wave stands throughout: with the active walk as stepping and the wave as
-        # standing take, the output is the wave's own stylisation, not the walk's.
+        # standing take, the output is neither the walk's stylisation nor the take's alone (the
+        # take's posture on the wave's own planted legs), and --stance any is the plain blend.
         wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
         pair, take, walk = self.path("stance_pair.bvh"), self.path("stance_take.bvh"), self.path("stance_walk.bvh")
         run("stylize", "--source", wave, "--style", self.style, "--stance", "stepping", "--style", wave,
             "--stance", "standing", "--out", pair)
         run("stylize", "--source", wave, "--style", wave, "--out", take)
         run("stylize", "--source", wave, "--style", self.style, "--out", walk)
+        blend, any_stance = self.path("stance_blend.bvh"), self.path("stance_any.bvh")
+        run("stylize", "--source", wave, "--style", self.style, "--style", wave, "--out", blend)
+        run("stylize", "--source", wave, "--style", self.style, "--stance", "any", "--style", wave,
+            "--stance", "any", "--out", any_stance)
         def motion(path):
             with open(path) as f:
                 return f.read().split("MOTION")[1]
-        self.assertEqual(motion(pair), motion(take))
+        self.assertNotEqual(motion(pair), motion(take))
         self.assertNotEqual(motion(pair), motion(walk))
+        self.assertNotEqual(motion(pair), motion(blend))
+        self.assertEqual(motion(any_stance), motion(blend))
         for args, expected in ((["--stance", "standing"], "--stance: expected 2 (one per --style, in order), got 1"),
                                (["--stance", "sitting", "--stance", "any"], "--stance: sitting not in")):
             with self.subTest(args=args):

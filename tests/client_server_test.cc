@@ -6,6 +6,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -296,8 +297,9 @@ TEST_F(ClientServerTest, StylizeClipWithALivePartsRamp) {
 }
 
 // A style given as its walk (stepping) and a standing take (standing), through the client
-// and a real server: a source that stands throughout gets exactly the standing take's output.
-// The bundled wave stands in for the style's standing take.
+// and a real server. The bundled wave stands throughout and stands in for the style's standing
+// take: its legs keep their own motion with the take's posture (its feet planted), while the
+// chest and everything above it are the standing take's output alone.
 TEST_F(ClientServerTest, AStanceGivesAStandingSourceTheStandingTake) {
   const std::string walk = testing::ExamplePath("dataset-2_walk_active_001.bvh"),
                     stand = testing::ExamplePath("dataset-1_bye_active_001.bvh");
@@ -306,18 +308,30 @@ TEST_F(ClientServerTest, AStanceGivesAStandingSourceTheStandingTake) {
   auto run = [&](const std::vector<StyleRef>& styles) {
     auto result = a_->StylizeClip(styles, *source);
     EXPECT_TRUE(result.ok()) << result.status();
-    return result.ok() ? result->output.motion : MotionMatrix();
+    auto clip = result.ok() ? ClipFromBvh(result->output) : absl::StatusOr<Clip>(absl::UnknownError("no output"));
+    EXPECT_TRUE(clip.ok()) << clip.status();
+    return clip.ok() ? *std::move(clip) : Clip();
   };
-  const MotionMatrix pair = run({StyleRef(walk, 1, "", Stance::kStepping), StyleRef(stand, 1, "", Stance::kStanding)});
-  const MotionMatrix take = run({StyleRef(stand)});
-  const MotionMatrix walk_only = run({StyleRef(walk)});
-  ASSERT_EQ(pair.rows(), take.rows());
-  ASSERT_EQ(pair.rows(), walk_only.rows());
-  const double to_take = (pair - take).cwiseAbs().maxCoeff(), to_walk = (pair - walk_only).cwiseAbs().maxCoeff();
-  std::printf("standing wave through the server: the pair against the standing take %.2g, against the walk %.2g "
-              "(largest channel difference)\n", to_take, to_walk);
-  EXPECT_LT(to_take, 1e-6);
-  EXPECT_GT(to_walk, 10.0);
+  const Clip pair = run({StyleRef(walk, 1, "", Stance::kStepping), StyleRef(stand, 1, "", Stance::kStanding)});
+  const Clip take = run({StyleRef(stand)});
+  const Clip walk_only = run({StyleRef(walk)});
+  ASSERT_EQ(pair.num_frames, take.num_frames);
+  ASSERT_EQ(pair.num_frames, walk_only.num_frames);
+  auto apart = [&](const Clip& a, const Clip& b, const std::string& name) {
+    const auto& names = a.skeleton.names;
+    const int j = static_cast<int>(std::find(names.begin(), names.end(), name) - names.begin());
+    EXPECT_LT(j, a.num_joints()) << name;
+    double worst = 0;
+    for (int f = 0; f < a.num_frames && j < a.num_joints(); ++f)
+      worst = std::max(worst, a.rotation(f, j).angularDistance(b.rotation(f, j)));
+    return worst;
+  };
+  std::printf("standing wave through the server: the pair's chest %.2g rad from the standing take's, its thigh %.2g; "
+              "its thigh %.2g from the walk alone's\n", apart(pair, take, "Chest"), apart(pair, take, "UpperLeg_L"),
+              apart(pair, walk_only, "UpperLeg_L"));
+  for (const char* joint : {"Chest", "Neck", "Head", "Hand_R"}) EXPECT_LT(apart(pair, take, joint), 1e-4) << joint;
+  EXPECT_GT(apart(pair, take, "UpperLeg_L"), 0.01);
+  EXPECT_GT(apart(pair, walk_only, "UpperLeg_L"), 0.1);
 }
 
 TEST_F(ClientServerTest, BlendAndOtherChannelLayout) {

@@ -171,14 +171,23 @@ struct StancePair : Standing {
   }
 };
 
-// A source that stands throughout gets what the standing take alone gives it.
-TEST_F(StancePair, AStandingSourceGetsTheStandingTake) {
+// A source that stands throughout: the standing term keeps its legs' motion with the take's
+// posture (its mean less the source's standing mean so far), so its feet stay planted where
+// the take's own patches would slide them; the chest and everything above it are the take's
+// as without the term (the spine makes up for the pelvis).
+TEST_F(StancePair, AStandingSourceKeepsItsFeetWithTheStandingTakesUpperBody) {
   const Clip pair = StylizedWith(bye, Pair(active)), take = StylizedWith(bye, {WeightedStyle(&standing_take)});
   const Clip walk_only = StylizedWith(bye, {WeightedStyle(&active)});
   ASSERT_EQ(pair.num_frames, take.num_frames);
-  std::printf("standing wave: the pair against the standing take alone %.2g rad, against the walk alone %.2g\n",
-              LargestChangeOfAnyJoint(pair, take), LargestChangeOfAnyJoint(pair, walk_only));
-  EXPECT_LT(LargestChangeOfAnyJoint(pair, take), 1e-5);
+  const double skating = FootSkating(model.layout, pair), take_skating = FootSkating(model.layout, take);
+  std::printf("standing wave: foot skating with the pair %.1f, the standing take alone %.1f cm/s; legs %.2g rad from "
+              "the take alone's, %.2g from the walk alone's\n", skating, take_skating,
+              LargestChange(pair, take, Joint("UpperLeg_L")), LargestChangeOfAnyJoint(pair, walk_only));
+  EXPECT_LT(skating, 5.0);
+  EXPECT_LT(skating, 0.5 * take_skating);
+  EXPECT_GT(LargestChange(pair, take, Joint("UpperLeg_L")), 0.01);
+  for (const char* joint : {"Chest", "Neck", "Head", "UpperArm_L", "LowerArm_R", "Hand_R"})
+    EXPECT_LT(LargestChange(pair, take, Joint(joint)), 1e-5) << joint;
   EXPECT_GT(LargestChangeOfAnyJoint(pair, walk_only), 0.1);
 }
 

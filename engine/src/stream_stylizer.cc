@@ -186,6 +186,11 @@ struct StreamStylizer::State {
   // joint that hangs from it (whose rotation makes up for the pelvis's).
   bool read_standing = false;
   Window<float> standing;
+  // With a standing take (a kStanding style), the source's standing posture so far, by source
+  // frame: prefix sums of its pose (normalised) weighted by how much each frame stands, and of
+  // those weights (SourceStandingPose).
+  Window<Eigen::RowVectorXd> standing_pose_sum;
+  Window<double> standing_weight_sum;
   Eigen::RowVectorXf standing_channels;
   int standing_pelvis = -1, standing_spine = -1;
   // The model's mean posture (its normalisation's mean pose): a style's stance is its
@@ -793,7 +798,14 @@ void ReadStanding(State& s, long last) {
       low = std::min(low, s.foot_lead[u - lead_base]);
       high = std::max(high, s.foot_lead[u - lead_base]);
     }
-    s.standing.push_back(static_cast<float>(StandingOfLeadRange(high - low)));
+    const float standing = static_cast<float>(StandingOfLeadRange(high - low));
+    s.standing.push_back(standing);
+    if (std::find(s.stances.begin(), s.stances.end(), Stance::kStanding) != s.stances.end()) {
+      const bool first = s.standing_pose_sum.size() == 0;
+      const Eigen::RowVectorXd row = static_cast<double>(standing) * s.pose[f].cast<double>();
+      s.standing_pose_sum.push_back(first ? row : (s.standing_pose_sum[f - 1] + row).eval());
+      s.standing_weight_sum.push_back((first ? 0.0 : s.standing_weight_sum[f - 1]) + standing);
+    }
   }
 }
 
@@ -866,7 +878,8 @@ void Mix(State& s) {
     double style_standing = 0;
     if (!gait.weights.empty())
       for (long i = 0; i < n; ++i)
-        style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
+        if (s.stances[i] != Stance::kStanding)  // a standing take's legs are the term's (StanceAt)
+          style_standing += gait.weights[i] * ValueAt(s.tracks[i].standing, ValueAt(s.track_at[i], source));
     const double keep = s.standing_channels.size() ? StandingAt(s, source) * (1 - style_standing) : 0.0;
     // The styles' strength on the root's height and stride.
     const double e = a * gait.share * (1 - keep);
@@ -1004,11 +1017,25 @@ void KeepGestures(const State& s, long t, Eigen::RowVectorXf* pose) {
   }
 }
 
-// The stance a standing source takes at source time `seconds`: each style's mean posture less
-// the model's (StyleBank::mean_pose), mixed per channel as the styles are (blend weight times
-// mask). Both means are walks' where the style clip walks, so what walking does to a posture
-// cancels and what the style does to it stays (a stance read from the stylised output itself
-// keeps the walk's: bench/RESULTS.md).
+// The source's mean posture over the frames up to `f` (fractional, within those read),
+// weighted by how much each stands, in feature units; the model's mean posture before any
+// frame stands.
+Eigen::RowVectorXf SourceStandingPose(const State& s, double f) {
+  if (s.standing_weight_sum.size() == 0) return s.model_mean_pose;
+  const long i = std::clamp(static_cast<long>(std::floor(f)), s.standing_weight_sum.begin(), s.standing_weight_sum.end() - 1);
+  const double weight = s.standing_weight_sum[i];
+  if (!(weight > 1e-6)) return s.model_mean_pose;
+  const RowMatrixXf mean = (s.standing_pose_sum[i] / weight).cast<float>();
+  return s.model->normalisation.Undo(mean);
+}
+
+// The stance a standing source takes at source time `seconds`: each style's mean posture
+// (StyleBank::mean_pose) less the model's, mixed per channel as the styles are (blend weight
+// times mask). Both means are walks' where the style clip walks, so what walking does to a
+// posture cancels and what the style does to it stays (a stance read from the stylised output
+// itself keeps the walk's: bench/RESULTS.md). A standing take (Stance::kStanding) is measured
+// against the source's own standing posture so far instead: both stand, so what standing does
+// cancels.
 Eigen::RowVectorXf StanceAt(const State& s, double seconds) {
   const std::vector<double> w = NormalisedWeights(s, seconds);
   const Eigen::Index width = s.model_mean_pose.size();
@@ -1017,7 +1044,9 @@ Eigen::RowVectorXf StanceAt(const State& s, double seconds) {
     if (!(w[i] > 0)) continue;
     const Eigen::RowVectorXf m = static_cast<float>(w[i]) * s.tracks[i].MaskAt(seconds);
     const Eigen::RowVectorXf& mean = s.tracks[i].bank->mean_pose;
-    if (mean.size() == width) sum += m.cwiseProduct(mean - s.model_mean_pose);  // older banks: none
+    const Eigen::RowVectorXf base =
+        s.stances[i] == Stance::kStanding ? SourceStandingPose(s, seconds * s.fps) : s.model_mean_pose;
+    if (mean.size() == width) sum += m.cwiseProduct(mean - base);  // older banks: none
     total += m;
   }
   return (total.array() > 0).select(sum.array() / total.array().max(1e-12f), 0.0f).matrix();
@@ -1157,6 +1186,8 @@ void Trim(State& s) {
     s.gesture.DropBefore(oldest_needed);
     for (Track& t : s.tracks) t.gesture_raw.DropBefore(oldest_needed - kGestureHold);
     s.standing.DropBefore(oldest_needed);
+    s.standing_pose_sum.DropBefore(oldest_needed);
+    s.standing_weight_sum.DropBefore(oldest_needed);
     // The style-stride root reads the path from its cursor on (whole clips only); the
     // source root never reads it, and a stream's path must not grow with the stream.
     s.distance.DropBefore(s.options.root == RootMode::kStyleStride ? std::min(oldest_needed, s.distance_cursor)
@@ -1502,7 +1533,7 @@ std::size_t StreamStylizer::MemoryBytes() const {
                         s.latent.Bytes(), s.latent_trailing_sum.Bytes(), s.mirror_prefix.Bytes(),
                         s.source_hidden.Bytes(), s.source_decoded.Bytes(), s.x.Bytes(), s.z.Bytes(), s.heading.Bytes(),
                         s.height.Bytes(), s.distance.Bytes(), s.output_at.Bytes(), s.reach.Bytes(), s.gesture.Bytes(),
-                        s.standing.Bytes(), s.mixed_source.Bytes(), s.mixed_height.Bytes(),
+                        s.standing.Bytes(), s.standing_pose_sum.Bytes(), s.standing_weight_sum.Bytes(), s.mixed_source.Bytes(), s.mixed_height.Bytes(),
                         s.mixed_strength.Bytes(), s.mixed_legs.Bytes(), s.mixed_speed.Bytes(), s.mixed_standing.Bytes()})
     bytes += b;
   for (const Window<double>& w : s.track_at) bytes += w.Bytes();

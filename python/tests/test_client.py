@@ -123,15 +123,20 @@ class ServerTest(unittest.TestCase):
             self.client.stylize_file(SOURCE, STYLE, out, parts=["legs", "arms"])
 
     def test_a_walk_and_a_standing_take_as_one_style(self):
-        # The bundled wave stands throughout, so with the walk as "stepping" and the wave as
-        # "standing" the output is the wave's own stylisation.
+        # The bundled wave stands throughout: with the walk as "stepping" and the wave as
+        # "standing" the output is neither the walk's nor the take's alone, and "any" for both
+        # is the plain blend.
         wave = os.path.join(EXAMPLES, "dataset-1_bye_active_001.bvh")
         out = os.path.join(self.out_dir.name, "stance.bvh")
         pair = self.client.stylize_file(wave, [STYLE, wave], out, stances=["stepping", "standing"])
         take = self.client.stylize_file(wave, wave, out)
         walk = self.client.stylize_file(wave, STYLE, out)
-        self.assertEqual(pair.frames, take.frames)
+        blend = self.client.stylize_file(wave, [STYLE, wave], out)
+        any_stance = self.client.stylize_file(wave, [STYLE, wave], out, stances=["any", "any"])
+        self.assertNotEqual(pair.frames, take.frames)
         self.assertNotEqual(pair.frames, walk.frames)
+        self.assertNotEqual(pair.frames, blend.frames)
+        self.assertEqual(any_stance.frames, blend.frames)
         with self.assertRaises(ValueError) as caught:
             self.client.stylize_file(wave, [STYLE, wave], out, stances=["stepping", "sitting"])
         self.assertIn("expected any, stepping or standing, got 'sitting'", str(caught.exception))

@@ -106,7 +106,11 @@ struct StylizeOptions : ConverterOptions {
 enum class Stance {
   kAny,       // every frame (the default)
   kStepping,  // weight times (1 - standing)
-  kStanding,  // weight times standing
+  // Weight times standing. Its legs are the standing term's (ConverterOptions::keep_standing):
+  // the source's own leg motion, feet planted, with the take's posture (its mean less the
+  // source's standing posture so far, where a walking style's is its mean less the model's);
+  // its patches give the rest of the body. Its own patches' legs would slide (bench/RESULTS.md).
+  kStanding,
 };
 // "any", "stepping", "standing"; ParseStance reads them back (INVALID_ARGUMENT naming the three).
 const char* StanceName(Stance stance);
