@@ -320,12 +320,14 @@ int main(int argc, char** argv) {
       };
       banks[b].mean_pose = model.normalisation.mean.transpose() + mean_of(real) - mean_of(standing_normal);
     }
-    double sum[5] = {0, 0, 0, 0, 0};
-    int count[5] = {0, 0, 0, 0, 0};
+    double sum[5] = {0, 0, 0, 0, 0}, skating[5] = {0, 0, 0, 0, 0};
+    int count[5] = {0, 0, 0, 0, 0}, clips[5] = {0, 0, 0, 0, 0};
     auto add = [&](int column, const StyleReference& r, const Clip& clip) {
       auto d = StyleFrechetDistance(model.layout, r, clip);
       const std::optional<double> n = d.ok() ? NormalisedStyleDistance(r, *d) : std::nullopt;
       if (n) sum[column] += *n, ++count[column];
+      skating[column] += FootSkating(model.layout, clip);
+      ++clips[column];
     };
     for (const Clip& source : standing_normal)
       for (bool keep : {true, false}) {
@@ -362,7 +364,9 @@ int main(int argc, char** argv) {
     }
     std::printf("%-14s", bank_names[b].c_str());
     for (int c = 0; c < 5; ++c) std::printf(" %15.3f (%3d)", count[c] ? sum[c] / count[c] : NAN, count[c]);
-    std::printf("\n");
+    std::printf("\n%-14s", "");
+    for (int c = 0; c < 5; ++c) std::printf(" %22.1f", clips[c] ? skating[c] / clips[c] : NAN);
+    std::printf("   foot skating, cm/s\n");
   }
   std::printf("\nwalks' lower-body style distance (the first table's reference; %zu normal walks), the walk alone -> "
               "the walk and a standing take as one style:\n", walks.size());
