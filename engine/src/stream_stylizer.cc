@@ -229,6 +229,7 @@ struct StreamStylizer::State {
   std::vector<Curve> weights;        // over source seconds
   std::vector<Stance> stances;       // each style's (WeightedStyle::stance)
   bool gated = false;                // a style's stance is not kAny: its weight reads the standing
+  bool standing_take = false;        // a style is kStanding: the source's standing posture is kept
   Curve strength;
 
   // Mixer, by source frame: the output frame that shows it, and each track's own.
@@ -800,7 +801,7 @@ void ReadStanding(State& s, long last) {
     }
     const float standing = static_cast<float>(StandingOfLeadRange(high - low));
     s.standing.push_back(standing);
-    if (std::find(s.stances.begin(), s.stances.end(), Stance::kStanding) != s.stances.end()) {
+    if (s.standing_take) {
       const bool first = s.standing_pose_sum.size() == 0;
       const Eigen::RowVectorXd row = static_cast<double>(standing) * s.pose[f].cast<double>();
       s.standing_pose_sum.push_back(first ? row : (s.standing_pose_sum[f - 1] + row).eval());
@@ -1371,6 +1372,7 @@ absl::StatusOr<std::unique_ptr<StreamStylizer>> StreamStylizer::Create(const Mod
     if (auto arms = FindArmChains(model); arms.ok()) s->arms = *std::move(arms);
   if (options.keep_standing && s->gait_feet.ok()) FindStandingJoints(model, s.get());
   s->gated = std::any_of(s->stances.begin(), s->stances.end(), [](Stance t) { return t != Stance::kAny; });
+  s->standing_take = std::find(s->stances.begin(), s->stances.end(), Stance::kStanding) != s->stances.end();
   s->read_standing = s->gait_feet.ok() && (s->standing_channels.size() > 0 || s->gated);
   KeepTimingWithoutGait(*s);
   return std::unique_ptr<StreamStylizer>(new StreamStylizer(std::move(s)));
