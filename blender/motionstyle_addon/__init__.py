@@ -4,8 +4,8 @@ A panel in the 3D view's sidebar (N, tab "Motionstyle"): the server's address, a
 (a BVH file, registered on the server when the button is pressed, or the id of a style
 already registered), the strength, whether the result may change timing (elastic), the body
 parts the style applies to (the rest keeps the source's motion), an optional standing take of
-the style (a BVH file: where the source stands it gives the legs and posture, the style clip
-the frames where it steps) and whether what the style clip has no counterpart for is kept:
+the style (a BVH file: where the source stands it gives the posture and the upper body, the
+style clip the frames where it steps) and whether what the style clip has no counterpart for is kept:
 gestures (a wave, a raised hand) and standing still.
 "Stylize action" samples the active armature's current action at the server's frame rate, streams it
 through the motionstyle Python client, and keys the result into a new action on the same
@@ -103,7 +103,8 @@ class MotionstyleSettings(bpy.types.PropertyGroup):
     style_id: StringProperty(name="Style id", description="A style id the server returned (sty_...)")
     standing_file: StringProperty(name="Standing take", subtype="FILE_PATH",
                                   description="Optional BVH of the same style standing: where the source stands it "
-                                              "gives the legs and posture, the style clip the frames where it steps")
+                                              "gives the posture (on the source's own planted legs) and the upper "
+                                              "body, the style clip the frames where it steps")
     strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=1.0, subtype="FACTOR",
                             description="How far to move towards the style: 0 the source, 1 the full style")
     elastic: BoolProperty(name="Elastic", default=True,

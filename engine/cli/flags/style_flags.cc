@@ -7,9 +7,9 @@ namespace motionstyle::cli {
 void AddStanceOption(CLI::App* cmd, std::vector<std::string>* stances) {
   cmd->add_option("--stance", *stances,
                   "Which source frames each --style is for, in order: any (default), stepping or standing. A "
-                  "style's walk as stepping beside a standing take of it as standing gives a source that stands "
-                  "the standing take's legs and posture, and its walking frames the walk's (e.g. --style walk.bvh "
-                  "--stance stepping --style stand.bvh --stance standing)")
+                  "style's walk as stepping beside a standing take of it as standing: where the source stands, "
+                  "the take's posture on the source's own planted legs and the take's upper body; where it "
+                  "steps, the walk (e.g. --style walk.bvh --stance stepping --style stand.bvh --stance standing)")
       ->check(CLI::IsMember({StanceName(Stance::kAny), StanceName(Stance::kStepping), StanceName(Stance::kStanding)}));
 }
 
