@@ -159,10 +159,9 @@ struct StancePair : Standing {
     return {WeightedStyle(&walking, Curve::Constant(1), {}, Stance::kStepping),
             WeightedStyle(&standing_take, Curve::Constant(1), {}, Stance::kStanding)};
   }
-  Clip StylizedWith(const Clip& source, const std::vector<WeightedStyle>& styles, bool clean_up_feet = true) const {
-    StylizeOptions options;
-    options.clean_up_feet = clean_up_feet;
-    return Stylize(model, source, styles, options)->clip;
+  // Offline Stylize of `source` with `styles`, default options.
+  Clip WithStyles(const Clip& source, const std::vector<WeightedStyle>& styles) const {
+    return Stylize(model, source, styles, StylizeOptions())->clip;
   }
   static double LargestChangeOfAnyJoint(const Clip& a, const Clip& b) {
     double worst = 0;
@@ -176,8 +175,8 @@ struct StancePair : Standing {
 // the take's own patches would slide them; the chest and everything above it are the take's
 // as without the term (the spine makes up for the pelvis).
 TEST_F(StancePair, AStandingSourceKeepsItsFeetWithTheStandingTakesUpperBody) {
-  const Clip pair = StylizedWith(bye, Pair(active)), take = StylizedWith(bye, {WeightedStyle(&standing_take)});
-  const Clip walk_only = StylizedWith(bye, {WeightedStyle(&active)});
+  const Clip pair = WithStyles(bye, Pair(active)), take = WithStyles(bye, {WeightedStyle(&standing_take)});
+  const Clip walk_only = WithStyles(bye, {WeightedStyle(&active)});
   ASSERT_EQ(pair.num_frames, take.num_frames);
   const double skating = FootSkating(model.layout, pair), take_skating = FootSkating(model.layout, take);
   std::printf("standing wave: foot skating with the pair %.1f, the standing take alone %.1f cm/s; legs %.2g rad from "
@@ -230,9 +229,9 @@ TEST_F(StancePair, AWalkTakesTheStandingTakeOnlyWhereItStands) {
 // Where every gated weight is 0 (a standing source given only stepping styles), the ungated
 // weights decide: not an even split of the styles.
 TEST_F(StancePair, WithNoStyleForTheFrameTheUngatedWeightsDecide) {
-  const Clip stepping = StylizedWith(bye, {WeightedStyle(&active, Curve::Constant(1), {}, Stance::kStepping),
+  const Clip stepping = WithStyles(bye, {WeightedStyle(&active, Curve::Constant(1), {}, Stance::kStepping),
                                            WeightedStyle(&elderly, Curve::Constant(0), {}, Stance::kStepping)});
-  EXPECT_LT(LargestChangeOfAnyJoint(stepping, StylizedWith(bye, {WeightedStyle(&active)})), 1e-5);
+  EXPECT_LT(LargestChangeOfAnyJoint(stepping, WithStyles(bye, {WeightedStyle(&active)})), 1e-5);
 }
 
 TEST_F(StancePair, AStreamIsTheOfflineResult) {
