@@ -1,4 +1,5 @@
 #include "motionstyle/clip.h"
+#include "motionstyle/frame_format.h"
 
 #include <cmath>
 #include <random>
@@ -523,6 +524,116 @@ TEST(ClipTest, ResampleOfOneOrNoFrames) {
   EXPECT_EQ(none.num_frames, 0);
   EXPECT_TRUE(none.rotations.empty());
   EXPECT_EQ(none.frame_rate, 60);
+}
+
+// FrameCodec (frame_format.h): a clip's frames as the wire's values, both formats.
+
+// Every frame of `clip` through `codec`'s Encode, frame-major.
+std::vector<double> Encoded(FrameCodec& codec, const Clip& clip) {
+  std::vector<double> values(static_cast<std::size_t>(clip.num_frames) * codec.values_per_frame());
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const absl::Status status = codec.Encode(&clip.rotation(f, 0), &clip.translation(f, 0), clip.skeleton.offsets.data(),
+                                             f, &values[static_cast<std::size_t>(f) * codec.values_per_frame()]);
+    EXPECT_TRUE(status.ok()) << status;
+  }
+  return values;
+}
+
+TEST(FrameCodecTest, QuaternionsCarryAClipExactly) {
+  const Bvh layout = MixedBvh(1, 1);
+  const Clip clip = SmoothClip(40, 30);
+  FrameCodec codec(layout, FrameFormat::kQuaternions);
+  // Hips and RightLeg (a Y position channel) 3 + 4, Spine, Head, LeftLeg, LeftFoot 4, Neck none.
+  EXPECT_EQ(codec.values_per_frame(), 2 * 7 + 4 * 4);
+  const std::vector<double> values = Encoded(codec, clip);
+  Clip back = RestClip(clip.skeleton, clip.num_frames, clip.frame_rate);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const double* frame = &values[static_cast<std::size_t>(f) * codec.values_per_frame()];
+    ASSERT_TRUE(codec.CheckFrame(frame, f, 0).ok());
+    codec.Decode(frame, clip.skeleton.offsets.data(), &back.rotation(f, 0), &back.translation(f, 0));
+  }
+  ExpectSameClip(back, clip, 1e-12);
+  EXPECT_EQ(codec.ValueName(2), "translation z");
+  EXPECT_EQ(codec.ValueName(6), "rotation w");
+  EXPECT_EQ(codec.ValueName(7), "rotation x");  // Spine's first
+  EXPECT_EQ(codec.JointOfValue(7), 1);
+  EXPECT_EQ(codec.JointOfValue(11), 3);  // Head's first: Neck has no values
+}
+
+TEST(FrameCodecTest, ChannelsAreTheBvhRows) {
+  const Bvh bvh = MixedBvh(30, 3);
+  FrameCodec codec(bvh, FrameFormat::kChannels);
+  ASSERT_EQ(codec.values_per_frame(), bvh.num_channels());
+  const Clip clip = ClipOf(bvh);
+  const std::vector<double> values = Encoded(codec, clip);
+  const absl::StatusOr<Bvh> written = BvhFromClip(clip, bvh);
+  ASSERT_TRUE(written.ok()) << written.status();
+  for (int f = 0; f < bvh.num_frames(); ++f)
+    for (int c = 0; c < bvh.num_channels(); ++c)
+      ASSERT_EQ(values[static_cast<std::size_t>(f) * bvh.num_channels() + c], written->motion(f, c)) << f << " " << c;
+  EXPECT_EQ(codec.ValueName(3), "Zrotation");
+}
+
+TEST(FrameCodecTest, QuaternionsKeepTheirSignFromFrameToFrame) {
+  // The spine turns three times round (its quaternion passes through w = 0, where a
+  // hemisphere rule, w >= 0, would flip it), given with the sign changed every third frame (q
+  // and -q are one rotation: the converter's frames may come either way).
+  Clip clip = SmoothClip(200, 30);
+  for (int f = 0; f < clip.num_frames; ++f) {
+    const Quat q = QuatFromAxisAngle(Vec3::UnitY(), 6 * kPi * f / 199.0);
+    clip.rotation(f, 1) = f % 3 == 0 ? Quat(-q.coeffs()) : q;
+  }
+  FrameCodec codec(MixedBvh(1, 1), FrameFormat::kQuaternions);
+  const std::vector<double> values = Encoded(codec, clip);
+  const int n = codec.values_per_frame();
+  for (int f = 1; f < clip.num_frames; ++f) {
+    double dot = 0;
+    for (int k = 7; k < 11; ++k) dot += values[f * n + k] * values[(f - 1) * n + k];
+    ASSERT_GT(dot, 0.99) << "frame " << f;
+  }
+}
+
+TEST(FrameCodecTest, CheckFrameNamesTheValueItRefuses) {
+  FrameCodec codec(MixedBvh(1, 1), FrameFormat::kQuaternions);
+  const Clip clip = SmoothClip(1, 30);
+  std::vector<double> values = Encoded(codec, clip);
+  ASSERT_TRUE(codec.CheckFrame(values.data(), 0, 0).ok());
+  std::vector<double> bad = values;
+  bad[1] = std::nan("");
+  EXPECT_TRUE(IsInvalidArgumentMentioning(codec.CheckFrame(bad.data(), 3, 90),
+                                          "value 91 (frame 3, joint 'Hips' translation y) is nan: values must be finite"));
+  bad = values;
+  for (int k = 11; k < 15; ++k) bad[k] = 0;  // Head's quaternion
+  EXPECT_TRUE(IsInvalidArgumentMentioning(codec.CheckFrame(bad.data(), 0, 0),
+                                          "value 11 (frame 0, joint 'Head' rotation x) begins a quaternion of norm 0"));
+  bad = values;
+  for (int k = 11; k < 15; ++k) bad[k] *= 1.05;
+  EXPECT_TRUE(IsInvalidArgumentMentioning(codec.CheckFrame(bad.data(), 0, 0), "expected a unit quaternion"));
+  // Within 1 %: normalised.
+  for (int k = 11; k < 15; ++k) bad[k] = values[k] * 1.005;
+  ASSERT_TRUE(codec.CheckFrame(bad.data(), 0, 0).ok());
+  std::vector<Quat> rotations(7);
+  std::vector<Vec3> translations(7);
+  codec.Decode(bad.data(), clip.skeleton.offsets.data(), rotations.data(), translations.data());
+  EXPECT_NEAR(rotations[3].norm(), 1, 1e-15);
+  EXPECT_LE(rotations[3].angularDistance(clip.rotation(0, 3)), 1e-12);
+}
+
+TEST(FrameCodecTest, EncodeRefusesMotionTheLayoutCannotCarry) {
+  Clip clip = SmoothClip(2, 30);
+  clip.rotation(1, 2) = QuatFromAxisAngle(Vec3::UnitX(), 0.1);  // Neck has no channels
+  FrameCodec codec(MixedBvh(1, 1), FrameFormat::kQuaternions);
+  std::vector<double> values(codec.values_per_frame());
+  ASSERT_TRUE(codec.Encode(&clip.rotation(0, 0), &clip.translation(0, 0), clip.skeleton.offsets.data(), 0,
+                           values.data()).ok());
+  EXPECT_TRUE(IsInvalidArgumentMentioning(
+      codec.Encode(&clip.rotation(1, 0), &clip.translation(1, 0), clip.skeleton.offsets.data(), 1, values.data()),
+      "joint 'Neck' has no rotation channels in the layout but rotates by 5.7"));
+  clip.rotation(1, 2) = Quat::Identity();
+  clip.translation(1, 2) += Vec3(0, 0, 2);
+  EXPECT_TRUE(IsInvalidArgumentMentioning(
+      codec.Encode(&clip.rotation(1, 0), &clip.translation(1, 0), clip.skeleton.offsets.data(), 1, values.data()),
+      "joint 'Neck' has no position channel in the layout but moves 2 from its offset in frame 1"));
 }
 
 }  // namespace
