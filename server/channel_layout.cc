@@ -36,48 +36,43 @@ absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const 
   return **clip;
 }
 
-absl::StatusOr<FrameDecoder> FrameDecoder::Create(Bvh layout, double frame_rate) {
+absl::StatusOr<FrameDecoder> FrameDecoder::Create(Bvh layout, double frame_rate, FrameFormat format) {
   layout.frame_time = 1 / frame_rate;
   layout.motion.setZero(1, ChannelsPerFrame(layout));
   if (auto checked = ClipFromBvh(layout); !checked.ok()) return checked.status();
   Skeleton skeleton = SkeletonFromBvh(layout);
-  return FrameDecoder(layout, std::move(skeleton), frame_rate);
+  return FrameDecoder(layout, std::move(skeleton), frame_rate, format);
 }
 
-FrameDecoder::FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate)
-    : plan_(layout), clip_(RestClip(skeleton, 0, frame_rate)) {}
+FrameDecoder::FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate, FrameFormat format)
+    : codec_(layout, format), clip_(RestClip(skeleton, 0, frame_rate)) {}
 
 absl::StatusOr<const Clip*> FrameDecoder::Decode(const v1::Frames& frames) {
-  const int per_frame = plan_.num_channels();
+  const int per_frame = codec_.values_per_frame();
   const long values = frames.values_size();
   const long count = frames.count() > 0 ? frames.count() : (values + per_frame - 1) / per_frame;
   if (values != count * per_frame || values == 0)
     return absl::InvalidArgumentError(absl::StrCat(
-        "frames: expected ", per_frame, " values per frame (", plan_.num_joints(), " joints, ", per_frame,
-        " channels), got ", values, " values for ", count, count == 1 ? " frame" : " frames"));
+        "frames: expected ", per_frame, " values per frame (", codec_.num_joints(), " joints, ", per_frame,
+        codec_.format() == FrameFormat::kChannels ? " channels" : " values in quaternions", "), got ", values,
+        " values for ", count, count == 1 ? " frame" : " frames"));
   const double* data = frames.values().data();
-  for (long i = 0; i < values; ++i) {
-    if (std::isfinite(data[i])) continue;
-    const long column = i % per_frame;
-    int joint = 0;
-    while (joint + 1 < plan_.num_joints() && column >= plan_.first_channel(joint + 1)) ++joint;
-    return absl::InvalidArgumentError(absl::StrCat(
-        "frames: value ", i, " (frame ", i / per_frame, ", joint '", plan_.joint_name(joint), "' ",
-        std::string(ChannelName(plan_.channel(joint, static_cast<int>(column - plan_.first_channel(joint))))),
-        ") is ", data[i], ": values must be finite"));
-  }
-  const std::size_t J = static_cast<std::size_t>(plan_.num_joints());
+  for (long f = 0; f < count; ++f)
+    if (absl::Status checked = codec_.CheckFrame(data + f * per_frame, static_cast<int>(f), f * per_frame);
+        !checked.ok())
+      return absl::InvalidArgumentError(absl::StrCat("frames: ", checked.message()));
+  const std::size_t J = static_cast<std::size_t>(codec_.num_joints());
   clip_.num_frames = static_cast<int>(count);
   clip_.rotations.resize(count * J);
   clip_.translations.resize(count * J);
   for (int f = 0; f < clip_.num_frames; ++f)
-    plan_.DecodeFrame(data + static_cast<std::size_t>(f) * per_frame, clip_.skeleton.offsets.data(),
-                      &clip_.rotation(f, 0), &clip_.translation(f, 0));
+    codec_.Decode(data + static_cast<std::size_t>(f) * per_frame, clip_.skeleton.offsets.data(), &clip_.rotation(f, 0),
+                  &clip_.translation(f, 0));
   return &clip_;
 }
 
-FrameEncoder::FrameEncoder(Skeleton skeleton, const Bvh& layout)
-    : plan_(layout), offsets_(std::move(skeleton.offsets)), angles_(offsets_.size(), Vec3::Zero()) {
+FrameEncoder::FrameEncoder(Skeleton skeleton, const Bvh& layout, FrameFormat format)
+    : codec_(layout, format), offsets_(std::move(skeleton.offsets)) {
   for (const BvhJoint& joint : layout.joints) {
     bool positioned = false;
     for (Channel c : joint.channels) positioned |= !IsRotation(c);
@@ -88,7 +83,7 @@ FrameEncoder::FrameEncoder(Skeleton skeleton, const Bvh& layout)
 absl::Status FrameEncoder::Encode(const std::vector<StreamFrame>& frames,
                                   google::protobuf::RepeatedPtrField<v1::OutputFrame>* out) {
   const std::size_t J = offsets_.size();
-  const int per_frame = plan_.num_channels();
+  const int per_frame = codec_.values_per_frame();
   const int before = out->size();
   for (const StreamFrame& frame : frames) {
     if (frame.rotations.size() != J || frame.translations.size() != J)
@@ -98,9 +93,8 @@ absl::Status FrameEncoder::Encode(const std::vector<StreamFrame>& frames,
       if (offset_only_[j]) translations_[j] = offsets_[j];
     v1::OutputFrame* f = out->Add();
     f->mutable_values()->Resize(per_frame, 0.0);
-    if (absl::Status status = plan_.EncodeFrame(frame.rotations.data(), translations_.data(), offsets_.data(),
-                                                static_cast<int>(next_index_), next_index_ > 0, angles_.data(),
-                                                f->mutable_values()->mutable_data());
+    if (absl::Status status = codec_.Encode(frame.rotations.data(), translations_.data(), offsets_.data(),
+                                            static_cast<int>(next_index_), f->mutable_values()->mutable_data());
         !status.ok()) {
       out->DeleteSubrange(before, out->size() - before);  // none of this batch (the stream ends)
       return status;

@@ -17,6 +17,7 @@
 #include "motionstyle/bvh.h"
 #include "motionstyle/clip.h"
 #include "motionstyle/feature_layout.h"
+#include "motionstyle/frame_format.h"
 #include "motionstyle/stream_stylizer.h"
 #include "motionstyle/v1/style_service.pb.h"
 #include "skeleton_wire.h"
@@ -44,29 +45,33 @@ int ChannelsPerFrame(const Bvh& layout);
 // ClipFromBvh refuses.
 absl::StatusOr<Clip> ClipFromFrames(const Bvh& layout, double frame_rate, const v1::Frames& frames);
 
-// ClipFromFrames for one stream's messages: the layout is copied and checked once, and each
-// message is decoded into the same clip (ChannelPlan: no allocation once it has grown).
+// ClipFromFrames for one stream's messages, in the stream's frame format (frame_format.h):
+// the layout is copied and checked once, and each message is decoded into the same clip (no
+// allocation once it has grown). The errors are ClipFromFrames', with the format's value
+// names ("rotation w") and, in quaternions, a quaternion whose norm is not 1 refused.
 class FrameDecoder {
  public:
   // INVALID_ARGUMENT for a layout ClipFromBvh refuses.
-  static absl::StatusOr<FrameDecoder> Create(Bvh layout, double frame_rate);
+  static absl::StatusOr<FrameDecoder> Create(Bvh layout, double frame_rate,
+                                             FrameFormat format = FrameFormat::kChannels);
+  int values_per_frame() const { return codec_.values_per_frame(); }
   // The message's frames, valid until the next call.
   absl::StatusOr<const Clip*> Decode(const v1::Frames& frames);
 
  private:
-  FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate);
-  ChannelPlan plan_;
+  FrameDecoder(const Bvh& layout, Skeleton skeleton, double frame_rate, FrameFormat format);
+  FrameCodec codec_;
   Clip clip_;
 };
 
-// Converts stylised frames to channel values in a stream's layout, each frame's Euler angles
-// continuous with the previous frame's over the whole stream.
+// Converts stylised frames to values in a stream's layout and frame format, each frame's
+// Euler angles (or quaternion signs) continuous with the previous frame's over the whole stream.
 class FrameEncoder {
  public:
   // `skeleton` is the stream's (its offsets go into the output), `layout` its channels, as
   // LayoutFromProto checked them (each channel at most once, rotations on all three axes or
-  // none: what ChannelPlan::EncodeFrame needs).
-  FrameEncoder(Skeleton skeleton, const Bvh& layout);
+  // none: what FrameCodec::Encode needs).
+  FrameEncoder(Skeleton skeleton, const Bvh& layout, FrameFormat format = FrameFormat::kChannels);
 
   // Appends one v1::OutputFrame per frame to `out`, numbered from the count converted so
   // far. Errors (naming the joint) when the layout cannot hold a frame's motion.
@@ -76,13 +81,12 @@ class FrameEncoder {
   long frames_encoded() const { return next_index_; }
 
  private:
-  ChannelPlan plan_;
+  FrameCodec codec_;
   std::vector<Vec3> offsets_;
   // Per joint: the layout has no position channel for it, so its translation is the offset
   // (the stylizer may keep the model's offsets where the client's skeleton has others).
   std::vector<bool> offset_only_;
   std::vector<Vec3> translations_;  // scratch: a frame's translations with those offsets
-  std::vector<Vec3> angles_;        // the last frame's Euler angles, per joint
   long next_index_ = 0;
 };
 

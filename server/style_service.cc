@@ -616,10 +616,12 @@ Status StyleServiceImpl::OpenStream(const v1::StylizeConfig& config, Stream* str
   stream->stylizer = *std::move(stylizer);
   stream->frame_rate = model_.layout.frame_rate;
   stream->lookahead = stream->stylizer->Lookahead();
-  auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate);
+  auto format = FrameFormatFromProto(config.frame_format());
+  if (!format.ok()) return Invalid(std::string(format.status().message()));
+  auto decoder = FrameDecoder::Create(stream->layout, stream->frame_rate, *format);
   if (!decoder.ok()) return FromAbsl(decoder.status());
   stream->decoder = std::make_unique<FrameDecoder>(*std::move(decoder));
-  stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout);
+  stream->encoder = std::make_unique<FrameEncoder>(SkeletonFromBvh(stream->layout), stream->layout, *format);
   return Status::OK;
 }
 

@@ -386,6 +386,32 @@ Bvh MixamoZUpMetres(double cadence, int frames) {
   return *bvh;
 }
 
+// Frames in quaternions (FrameFormat) give the BVH channel frames' output: the server
+// converts no Euler angles, the client does, and the motion is the same to rounding.
+TEST_F(ClientServerTest, QuaternionFramesGiveTheSameOutput) {
+  auto style = a_->RegisterStyleText(FormatBvh(Walk(2.3)), "fast");
+  ASSERT_TRUE(style.ok()) << style.status();
+  for (const Bvh& source : {Walk(1.5, 150), MixamoZUpMetres(1.6, 300)}) {
+    auto channels = a_->StylizeClip({{style->style_id(), 1}}, source);
+    ASSERT_TRUE(channels.ok()) << channels.status();
+    StylizeClipOptions options;
+    options.frame_format = FrameFormat::kQuaternions;
+    auto quaternions = a_->StylizeClip({{style->style_id(), 1}}, source, options);
+    ASSERT_TRUE(quaternions.ok()) << quaternions.status();
+    ASSERT_EQ(quaternions->output.num_frames(), channels->output.num_frames());
+    EXPECT_EQ(quaternions->output.joints.size(), source.joints.size());
+    EXPECT_EQ(quaternions->source_times, channels->source_times);
+    const Clip a = *ClipFromBvh(channels->output), b = *ClipFromBvh(quaternions->output);
+    double rotation = 0, translation = 0;
+    for (std::size_t i = 0; i < a.rotations.size(); ++i) {
+      rotation = std::max(rotation, a.rotations[i].angularDistance(b.rotations[i]));
+      translation = std::max(translation, (a.translations[i] - b.translations[i]).norm());
+    }
+    EXPECT_LT(rotation, 1e-6) << source.joints[0].name;
+    EXPECT_LT(translation, 1e-6) << source.joints[0].name;
+  }
+}
+
 TEST_F(ClientServerTest, StylizeClipOnAnotherRigComesBackOnThatRig) {
   // The style on another rig too (Z up, metres), registered as a file would be.
   auto fast = a_->RegisterStyleText(FormatBvh(MixamoZUpMetres(2.4, 480)), "fast-mixamo");
@@ -634,7 +660,7 @@ TEST_F(ClientServerTest, LoadTestReportsThroughputLatencyAndNoErrors) {
   options.streams = 4;
   options.duration_seconds = 2;
   options.style_ids = {style->style_id()};
-  cli::LoadTestReport report = cli::RunLoadTest(*a_, Walk(1.7, 120), 30, options);
+  cli::LoadTestReport report = *cli::RunLoadTest(*a_, Walk(1.7, 120), 30, options);
   EXPECT_TRUE(report.errors.empty()) << cli::FormatReport(report);
   EXPECT_GT(report.frames_received, 0);
   EXPECT_GT(report.frames_per_second, 0);
@@ -645,6 +671,11 @@ TEST_F(ClientServerTest, LoadTestReportsThroughputLatencyAndNoErrors) {
   EXPECT_EQ(j["streams"], 4);
   EXPECT_TRUE(j["latency_ms"].contains("p99"));
   std::printf("%s", cli::FormatReport(report).c_str());
+  // The same in quaternions: the clip converted once, the server's frames in that format.
+  options.config.set_frame_format(v1::FRAME_FORMAT_QUATERNIONS);
+  report = *cli::RunLoadTest(*a_, Walk(1.7, 120), 30, options);
+  EXPECT_TRUE(report.errors.empty()) << cli::FormatReport(report);
+  EXPECT_GT(report.frames_received, 0);
 }
 
 // With the server's metrics address, the report has the server's CPU per stylised frame from
@@ -665,7 +696,7 @@ TEST(ClientLoadTest, ServerCpuPerFrameComesFromTheServersMetrics) {
   options.duration_seconds = 1;
   options.style_ids = {style->style_id()};
   options.server_metrics = "127.0.0.1:" + std::to_string(server->metrics_port());
-  cli::LoadTestReport report = cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
+  cli::LoadTestReport report = *cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
   ASSERT_TRUE(report.server.has_value()) << report.server_metrics_error;
   EXPECT_GE(report.server->frames, report.frames_received);  // the server counts what it sent
   EXPECT_GT(report.server->cpu_seconds, 0);
@@ -673,7 +704,7 @@ TEST(ClientLoadTest, ServerCpuPerFrameComesFromTheServersMetrics) {
   EXPECT_THAT(cli::FormatReport(report), ::testing::HasSubstr("us per frame"));
   EXPECT_TRUE(cli::ReportToJson(report)["server"].contains("cpu_us_per_frame"));
   options.server_metrics = "127.0.0.1:1";
-  report = cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
+  report = *cli::RunLoadTest(*client, Walk(1.7, 120), 30, options);
   EXPECT_FALSE(report.server.has_value());
   EXPECT_THAT(report.server_metrics_error, ::testing::HasSubstr("127.0.0.1:1"));
   server->Shutdown(absl::Seconds(1));

@@ -436,6 +436,27 @@ TEST_F(ServerTest, StylizeErrorsSayWhatIsWrong) {
     EXPECT_THAT(status.error_message(), HasSubstr("frame 1"));
     EXPECT_THAT(status.error_message(), HasSubstr("finite"));
   }
+  // Quaternion frames (FrameFormat): their own count and names; an undefined format refused.
+  {
+    v1::StylizeConfig config = ConfigFor(style);
+    config.set_frame_format(v1::FRAME_FORMAT_QUATERNIONS);
+    const grpc::Status status = run({ConfigMessage(config), FramesMessage(WireFrames(source, 0, 2))});
+    EXPECT_EQ(status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(status.error_message(),
+                HasSubstr("expected 94 values per frame (22 joints, 94 values in quaternions), got 144 values for 2"));
+    v1::Frames zeros;
+    zeros.set_count(1);
+    zeros.mutable_values()->Resize(94, 0.0);
+    const grpc::Status zero = run({ConfigMessage(config), FramesMessage(zeros)});
+    EXPECT_EQ(zero.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(zero.error_message(), HasSubstr("frames: value 3 (frame 0, joint '"));
+    EXPECT_THAT(zero.error_message(), HasSubstr("rotation x) begins a quaternion of norm 0"));
+    config.set_frame_format(static_cast<v1::FrameFormat>(7));
+    const grpc::Status undefined = run({ConfigMessage(config)});
+    EXPECT_EQ(undefined.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_THAT(undefined.error_message(),
+                HasSubstr("frame_format 7 is not FRAME_FORMAT_CHANNELS (0) or FRAME_FORMAT_QUATERNIONS (1)"));
+  }
   // Found by the request fuzzer: a huge warp cap on another rig sized the rig's history with
   // an int that overflowed (a heap use-after-free). Bounded now, before anything is sized.
   for (double warp : {3e301, 60.5, -1.0, std::nan("")}) {

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "motionstyle/async_stylize_stream.h"
+#include "motionstyle/channel_frames.h"
 #include "motionstyle/metrics_scrape.h"
 
 namespace motionstyle::cli {
@@ -68,8 +69,15 @@ struct LoadStream {
 // processing, not a queue that the transport's buffers would let grow for seconds.
 class LoadTest {
  public:
-  LoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options)
-      : client_(client), clip_(clip), frame_rate_(frame_rate), options_(options), streams_(options.streams) {
+  // `frames`: the looped clip's `num_frames` frames in the config's format, `per_frame` values each.
+  LoadTest(Client& client, std::vector<double> frames, int per_frame, double frame_rate, const LoadTestOptions& options)
+      : client_(client),
+        frames_(std::move(frames)),
+        per_frame_(per_frame),
+        num_frames_(static_cast<int>(frames_.size() / per_frame)),
+        frame_rate_(frame_rate),
+        options_(options),
+        streams_(options.streams) {
     for (int i = 0; i < options.streams; ++i)
       streams_[i].style_id = options.style_ids[i % options.style_ids.size()];
   }
@@ -182,13 +190,12 @@ class LoadTest {
 
   // Sends the next `count` frames of the looped clip (lock held).
   bool Send(LoadStream& s, int count) {
-    const int channels = clip_.num_channels(), n = clip_.num_frames();
     v1::StylizeRequest request;
     v1::Frames* frames = request.mutable_frames();
     frames->set_count(count);
     for (int k = 0; k < count; ++k) {
-      const double* row = clip_.motion.data() + static_cast<std::size_t>((s.sent + k) % n) * channels;
-      for (int c = 0; c < channels; ++c) frames->add_values(row[c]);
+      const double* row = frames_.data() + static_cast<std::size_t>((s.sent + k) % num_frames_) * per_frame_;
+      frames->mutable_values()->Add(row, row + per_frame_);
     }
     s.send_times.Add(Clock::now(), count);
     if (!s.stream->Write(std::move(request))) return false;
@@ -244,7 +251,8 @@ class LoadTest {
   }
 
   Client& client_;
-  const Bvh& clip_;
+  const std::vector<double> frames_;
+  const int per_frame_, num_frames_;
   const double frame_rate_;
   const LoadTestOptions& options_;
   std::vector<LoadStream> streams_;
@@ -256,7 +264,12 @@ class LoadTest {
 
 }  // namespace
 
-LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options) {
+absl::StatusOr<LoadTestReport> RunLoadTest(Client& client, const Bvh& clip, double frame_rate,
+                                           const LoadTestOptions& options) {
+  auto format = FrameFormatFromProto(options.config.frame_format());
+  if (!format.ok()) return format.status();
+  auto frames = FrameValuesFromBvh(clip, *format);
+  if (!frames.ok()) return frames.status();
   // The server's counters before and after: CPU seconds and stylised frames.
   const auto read_server = [&]() -> absl::StatusOr<std::pair<double, double>> {
     auto text = ScrapeMetrics(options.server_metrics);
@@ -273,7 +286,7 @@ LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, c
   const Clock::time_point start = Clock::now();
   const Clock::time_point end =
       start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options.duration_seconds));
-  LoadTest test(client, clip, frame_rate, options);
+  LoadTest test(client, *std::move(frames), FrameCodec(clip, *format).values_per_frame(), frame_rate, options);
   test.Run(end);
   const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
   LoadTestReport report = test.Report(elapsed);

@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/status/statusor.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/client.h"
 #include "motionstyle/latency_stats.h"
@@ -37,7 +38,7 @@ struct LoadTestOptions {
   int max_in_flight_frames = 0;
   // Stream i uses style_ids[i % size].
   std::vector<std::string> style_ids;
-  v1::StylizeConfig config;          // template: styles are filled in per stream
+  v1::StylizeConfig config;          // template: styles are filled in per stream; its frame_format is the wire's
   // The server's --metrics HOST:PORT: its CPU time and stylised frames are read before and
   // after, for the server's CPU per frame apart from the client's (empty: not reported).
   std::string server_metrics;
@@ -68,8 +69,11 @@ struct LoadTestReport {
   std::string server_metrics_error;  // why `server` is missing when it was asked for
 };
 
-// `clip` is at the model's frame rate (`frame_rate`) in the layout the config names.
-LoadTestReport RunLoadTest(Client& client, const Bvh& clip, double frame_rate, const LoadTestOptions& options);
+// `clip` is at the model's frame rate (`frame_rate`) in the layout the config names; its
+// frames are converted to the config's frame_format once, before the test (a game holds its
+// frames in its own format already). Errors only for a clip that format cannot carry.
+absl::StatusOr<LoadTestReport> RunLoadTest(Client& client, const Bvh& clip, double frame_rate,
+                                           const LoadTestOptions& options);
 
 std::string FormatReport(const LoadTestReport& report);
 nlohmann::json ReportToJson(const LoadTestReport& report);

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -32,6 +33,18 @@ int Fail(const absl::Status& status) {
   return 1;
 }
 
+// --frame-format: the wire's values, BVH channels or translations and quaternions (frame_format.h).
+void AddFrameFormatOption(CLI::App* cmd, ms::FrameFormat* format) {
+  const std::map<std::string, ms::FrameFormat> names = {{"channels", ms::FrameFormat::kChannels},
+                                                       {"quaternions", ms::FrameFormat::kQuaternions}};
+  cmd->add_option("--frame-format", *format,
+                  "the frames' values on the wire: channels (BVH Euler channels) or quaternions (each joint's "
+                  "translation where it has position channels and rotation as x y z w; the server converts no "
+                  "Euler angles, so a frame costs it less)")
+      ->transform(CLI::CheckedTransformer(names))
+      ->default_str("channels");
+}
+
 struct StylizeArgs {
   std::vector<std::string> styles, parts, parts_to, stances;
   std::string weights, in, out, transition_to, at = "0", over = "1s", max_warp = "0", time_map;
@@ -39,6 +52,7 @@ struct StylizeArgs {
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false, no_standing = false;
   ms::cli::RigArgs rig;  // --map, --units, --up: how the server finds the roles of a rig that is not the model's
+  ms::FrameFormat frame_format = ms::FrameFormat::kChannels;
 };
 
 void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
@@ -68,6 +82,7 @@ void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
   cmd->add_option("--parts-at", a->parts_at, "start of the --parts-to ramp in input seconds (e.g. 2s)");
   cmd->add_option("--parts-over", a->parts_over, "duration of the --parts-to ramp (e.g. 1.5s)");
   ms::cli::AddRigOptions(cmd, &a->rig);
+  AddFrameFormatOption(cmd, &a->frame_format);
 }
 
 int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<double>& weights) {
@@ -87,6 +102,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.keep_gestures = !a.no_gestures;
   options.keep_standing = !a.no_standing;
   options.realtime = a.realtime;
+  options.frame_format = a.frame_format;
   auto rig = ms::cli::ReadRigOptions(a.rig);
   if (!rig.ok()) return Fail(rig.status());
   options.input_rig = *std::move(rig);
@@ -199,6 +215,8 @@ int main(int argc, char** argv) {
   load->add_flag("--rigid", rigid, "no elastic stretching");
   load->add_flag("--low-latency", low_latency, "the server's low-latency mode");
   load->add_flag("--no-clean-feet", no_feet, "no foot-contact clean-up on the server");
+  ms::FrameFormat load_format = ms::FrameFormat::kChannels;
+  AddFrameFormatOption(load, &load_format);
   std::string server_metrics;
   load->add_option("--server-metrics", server_metrics,
                    "the server's --metrics HOST:PORT: also report its CPU per stylised frame and the cores it "
@@ -326,7 +344,7 @@ int main(int argc, char** argv) {
     if (!input.ok()) return Fail(input.status());
     const double fps = model->frame_rate();
     ms::Bvh clip = *input;
-    if (std::abs(input->frame_time * fps - 1) > 1e-6) {
+    if (!ms::SameFrameRate(1 / input->frame_time, fps)) {
       auto c = ms::ClipFromBvh(*input);
       if (!c.ok()) return Fail(c.status());
       auto b = ms::BvhFromClip(ms::Resample(*c, fps), *input);
@@ -348,8 +366,11 @@ int main(int argc, char** argv) {
     lt.config.set_rigid(rigid);
     lt.config.set_low_latency(low_latency);
     lt.config.set_no_foot_cleanup(no_feet);
+    lt.config.set_frame_format(ms::FrameFormatToProto(load_format));
     if (!ms::SameChannelLayout(model->skeleton(), clip)) *lt.config.mutable_input_skeleton() = ms::SkeletonProtoFromBvh(clip);
-    ms::cli::LoadTestReport report = ms::cli::RunLoadTest(client, clip, fps, lt);
+    auto ran = ms::cli::RunLoadTest(client, clip, fps, lt);
+    if (!ran.ok()) return Fail(ran.status());
+    const ms::cli::LoadTestReport& report = *ran;
     nlohmann::json j = ms::cli::ReportToJson(report);
     std::cout << ms::cli::FormatReport(report) << j.dump() << "\n";
     if (!json_file.empty()) {

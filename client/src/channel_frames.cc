@@ -43,4 +43,42 @@ absl::StatusOr<Bvh> BvhFromChannelValues(const Bvh& layout, const std::vector<do
   return bvh;
 }
 
+absl::StatusOr<std::vector<double>> FrameValuesFromBvh(const Bvh& bvh, FrameFormat format) {
+  if (format == FrameFormat::kChannels) return std::vector<double>(bvh.motion.data(), bvh.motion.data() + bvh.motion.size());
+  auto clip = ClipFromBvh(bvh);
+  if (!clip.ok()) return clip.status();
+  FrameCodec codec(bvh, format);
+  std::vector<double> values(static_cast<std::size_t>(clip->num_frames) * codec.values_per_frame());
+  for (int f = 0; f < clip->num_frames; ++f)
+    if (absl::Status status = codec.Encode(&clip->rotation(f, 0), &clip->translation(f, 0),
+                                           clip->skeleton.offsets.data(), f,
+                                           values.data() + static_cast<std::size_t>(f) * codec.values_per_frame());
+        !status.ok())
+      return status;
+  return values;
+}
+
+absl::StatusOr<Bvh> BvhFromFrameValues(const Bvh& layout, const std::vector<double>& values, int num_frames,
+                                       double frame_time, FrameFormat format) {
+  if (format == FrameFormat::kChannels) return BvhFromChannelValues(layout, values, num_frames, frame_time);
+  if (!(frame_time > 0)) return absl::InvalidArgumentError(absl::StrCat("frame time ", frame_time, " is not positive"));
+  FrameCodec codec(layout, format);
+  const int per_frame = codec.values_per_frame();
+  if (num_frames < 0 || values.size() != static_cast<std::size_t>(num_frames) * per_frame)
+    return absl::InvalidArgumentError(absl::StrCat("frame values: expected ", static_cast<long>(num_frames) * per_frame,
+                                                   " values (", num_frames, " frames x ", per_frame, " values in ",
+                                                   FrameFormatName(format), "), got ", values.size()));
+  Clip clip = RestClip(SkeletonFromBvh(layout), num_frames, 1 / frame_time);
+  for (int f = 0; f < num_frames; ++f) {
+    const double* frame = values.data() + static_cast<std::size_t>(f) * per_frame;
+    if (absl::Status checked = codec.CheckFrame(frame, f, static_cast<long>(f) * per_frame); !checked.ok())
+      return checked;
+    codec.Decode(frame, clip.skeleton.offsets.data(), &clip.rotation(f, 0), &clip.translation(f, 0));
+  }
+  auto bvh = BvhFromClip(clip, layout);
+  if (!bvh.ok()) return bvh.status();
+  bvh->frame_time = frame_time;
+  return bvh;
+}
+
 }  // namespace motionstyle

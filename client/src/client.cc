@@ -363,6 +363,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
   config.set_max_warp_seconds(options.max_warp_seconds);
   if (!SameChannelLayout(info->skeleton(), input)) *config.mutable_input_skeleton() = SkeletonProtoFromBvh(input);
   *config.mutable_input_rig() = RigOptionsToProto(options.input_rig);
+  config.set_frame_format(FrameFormatToProto(options.frame_format));
 
   // Frames travel at the model's rate: resample the input when it has another.
   const bool resample = !SameFrameRate(1 / input.frame_time, fps);
@@ -376,9 +377,10 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     at_model_rate = std::move(*bvh);
     source = &at_model_rate;
   }
-  std::vector<double> values(source->motion.data(), source->motion.data() + source->motion.size());
+  auto values = FrameValuesFromBvh(*source, options.frame_format);
+  if (!values.ok()) return values.status();
 
-  auto result = StylizeOnce(config, input, values, source->num_frames(), fps, controls, options);
+  auto result = StylizeOnce(config, input, *values, source->num_frames(), fps, controls, options);
   bool retried = false;
   // With per-call balancing (round_robin, an L7 proxy) the registration and the retried
   // stream may land on different replicas, so later attempts register on more of them:
@@ -388,7 +390,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeClip(const std::vector<StyleRef
     for (int k = 0; k < attempt; ++k) recovered = RecoverNotFound(result.status(), ids) || recovered;
     if (!recovered) break;
     retried = true;
-    result = StylizeOnce(config, input, values, source->num_frames(), fps, controls, options);
+    result = StylizeOnce(config, input, *values, source->num_frames(), fps, controls, options);
   }
   if (!result.ok()) return result.status();
   result->retried = retried;
@@ -407,7 +409,7 @@ absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& c
                                                       const std::vector<double>& values, int num_frames,
                                                       double frame_rate, const std::vector<TimedControl>& controls,
                                                       const StylizeClipOptions& options) {
-  const int channels = layout.num_channels();
+  const int channels = FrameCodec(layout, options.frame_format).values_per_frame();
   std::unique_ptr<StylizeStream> stream = OpenStream();
   std::vector<Clock::time_point> sent_at(num_frames);
   std::atomic<int> sent{0};
@@ -448,8 +450,8 @@ absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& c
     }
     for (const v1::OutputFrame& frame : response.frames()) {
       if (frame.values_size() != channels) {
-        local = absl::InternalError(absl::StrCat("output frame ", frame.index(), ": expected ", channels,
-                                                 " channel values, got ", frame.values_size()));
+        local = absl::InternalError(absl::StrCat("output frame ", frame.index(), ": expected ", channels, " values in ",
+                                                 FrameFormatName(options.frame_format), ", got ", frame.values_size()));
         stream->Cancel();
         break;
       }
@@ -467,7 +469,8 @@ absl::StatusOr<StylizeClipResult> Client::StylizeOnce(const v1::StylizeConfig& c
   absl::Status status = stream->Finish();
   if (!local.ok()) return local;
   if (!status.ok()) return status;
-  auto bvh = BvhFromChannelValues(layout, out_values, static_cast<int>(result.source_times.size()), 1 / frame_rate);
+  auto bvh = BvhFromFrameValues(layout, out_values, static_cast<int>(result.source_times.size()), 1 / frame_rate,
+                                options.frame_format);
   if (!bvh.ok()) return bvh.status();
   result.output = std::move(*bvh);
   return result;

@@ -116,4 +116,18 @@ v1::Stance StanceToProto(Stance stance) {
   return v1::STANCE_ANY;
 }
 
+absl::StatusOr<FrameFormat> FrameFormatFromProto(int format) {
+  switch (format) {
+    case v1::FRAME_FORMAT_CHANNELS: return FrameFormat::kChannels;
+    case v1::FRAME_FORMAT_QUATERNIONS: return FrameFormat::kQuaternions;
+    default: break;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("frame_format ", format, " is not FRAME_FORMAT_CHANNELS (0) or FRAME_FORMAT_QUATERNIONS (1)"));
+}
+
+v1::FrameFormat FrameFormatToProto(FrameFormat format) {
+  return format == FrameFormat::kQuaternions ? v1::FRAME_FORMAT_QUATERNIONS : v1::FRAME_FORMAT_CHANNELS;
+}
+
 }  // namespace motionstyle

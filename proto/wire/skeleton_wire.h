@@ -1,9 +1,10 @@
-// The protocol's skeleton, rig options and stances <-> the engine's types, both ways: the one
+// The protocol's skeleton, rig options, stances and frame formats <-> the engine's types, both ways: the one
 // conversion the server and the client share.
 #pragma once
 
 #include "absl/status/statusor.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/frame_format.h"
 #include "motionstyle/rig.h"
 #include "motionstyle/stylizer.h"
 #include "motionstyle/v1/style_service.pb.h"
@@ -29,5 +30,10 @@ v1::RigOptions RigOptionsToProto(const RigOptions& options);
 // protocol does not define (naming the three).
 absl::StatusOr<Stance> StanceFromProto(int stance);
 v1::Stance StanceToProto(Stance stance);
+
+// A stream's frame format (frame_format.h) on the wire; INVALID_ARGUMENT for a value the
+// protocol does not define (naming the two).
+absl::StatusOr<FrameFormat> FrameFormatFromProto(int format);
+v1::FrameFormat FrameFormatToProto(FrameFormat format);
 
 }  // namespace motionstyle

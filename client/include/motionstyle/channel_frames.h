@@ -1,4 +1,5 @@
-// Frames as the protocol carries them (flat BVH channel values) and BVH files, both ways.
+// Frames as the protocol carries them (flat BVH channel values, or translations and
+// quaternions: frame_format.h) and BVH files, both ways.
 //
 // The service speaks in channel values: per frame, every channel of every joint in the
 // skeleton's channel order. A client reads a BVH file, sends its motion rows as they are
@@ -11,6 +12,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/frame_format.h"
 #include "motionstyle/v1/style_service.pb.h"
 #include "skeleton_wire.h"
 
@@ -31,5 +33,15 @@ void AppendFrames(const Bvh& bvh, int first, int count, v1::Frames* frames);
 // channels ("expected E values, got G") or frame_time <= 0.
 absl::StatusOr<Bvh> BvhFromChannelValues(const Bvh& layout, const std::vector<double>& values,
                                          int num_frames, double frame_time);
+
+// The motion of `bvh` as flat values in `format`, frame-major (kChannels: the motion rows as
+// they are). Errors for what ClipFromBvh or BvhFromClip refuse (naming the joint).
+absl::StatusOr<std::vector<double>> FrameValuesFromBvh(const Bvh& bvh, FrameFormat format);
+
+// BvhFromChannelValues for values in `format`: kQuaternions are converted to the layout's
+// channels (Euler angles continuous over the clip). Errors as BvhFromChannelValues', or for a
+// value FrameCodec::CheckFrame refuses.
+absl::StatusOr<Bvh> BvhFromFrameValues(const Bvh& layout, const std::vector<double>& values, int num_frames,
+                                       double frame_time, FrameFormat format);
 
 }  // namespace motionstyle

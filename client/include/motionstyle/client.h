@@ -46,6 +46,7 @@
 #include "grpc/health/v1/health.grpc.pb.h"
 #include "motionstyle/async_stylize_stream.h"
 #include "motionstyle/bvh.h"
+#include "motionstyle/frame_format.h"
 #include "motionstyle/rig.h"
 #include "motionstyle/stylizer.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
@@ -153,6 +154,9 @@ struct StylizeClipOptions {
   // fast as possible in messages of `frames_per_message` frames.
   bool realtime = false;
   int frames_per_message = 8;
+  // The values' format on the wire (StylizeConfig.frame_format). The result is the same BVH
+  // either way; kQuaternions moves the Euler conversion from the server to this client.
+  FrameFormat frame_format = FrameFormat::kChannels;
   // How the server finds the input's humanoid roles when it is not on the model's skeleton
   // (a rig map, units, up axis; the defaults detect them). The output is on the input's rig.
   RigOptions input_rig;
@@ -229,6 +233,7 @@ class Client {
     double at = 0;
     v1::Control control;
   };
+  // `values`: num_frames frames in options.frame_format on `layout`.
   absl::StatusOr<StylizeClipResult> StylizeOnce(const v1::StylizeConfig& config, const Bvh& layout,
                                                 const std::vector<double>& values, int num_frames,
                                                 double frame_rate, const std::vector<TimedControl>& controls,
