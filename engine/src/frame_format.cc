@@ -1,6 +1,7 @@
 #include "motionstyle/frame_format.h"
 
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 
@@ -52,16 +53,22 @@ absl::Status FrameCodec::CheckFrame(const double* values, int frame, long first_
     return absl::InvalidArgumentError(absl::StrCat("value ", first_index + column, " (frame ", frame, ", joint '",
                                                    plan_.joint_name(j), "' ", ValueName(column), ") ", what));
   };
-  for (int i = 0; i < values_per_frame_; ++i)
-    if (!std::isfinite(values[i])) return refuse(i, absl::StrCat("is ", values[i], ": values must be finite"));
+  // Branch-free over the frame (a NaN compares false), then the first culprit if any.
+  bool finite = true;
+  for (int i = 0; i < values_per_frame_; ++i) finite &= std::abs(values[i]) <= std::numeric_limits<double>::max();
+  if (!finite)
+    for (int i = 0; i < values_per_frame_; ++i)
+      if (!std::isfinite(values[i])) return refuse(i, absl::StrCat("is ", values[i], ": values must be finite"));
   if (format_ == FrameFormat::kQuaternions) {
     for (const Joint& joint : joints_) {
       if (!joint.rotates) continue;
       const int q = joint.first + (joint.positioned ? 3 : 0);
-      const double norm = std::sqrt(values[q] * values[q] + values[q + 1] * values[q + 1] +
-                                    values[q + 2] * values[q + 2] + values[q + 3] * values[q + 3]);
-      if (std::abs(norm - 1) > kUnitTolerance)
-        return refuse(q, absl::StrCat("begins a quaternion of norm ", norm,
+      // The norm within 1 % of 1: its square within [0.99^2, 1.01^2].
+      const double squared = values[q] * values[q] + values[q + 1] * values[q + 1] + values[q + 2] * values[q + 2] +
+                             values[q + 3] * values[q + 3];
+      if (!(squared >= (1 - kUnitTolerance) * (1 - kUnitTolerance) &&
+            squared <= (1 + kUnitTolerance) * (1 + kUnitTolerance)))
+        return refuse(q, absl::StrCat("begins a quaternion of norm ", std::sqrt(squared),
                                       ": expected a unit quaternion (x y z w, norm 1 within 1 %)"));
     }
   }

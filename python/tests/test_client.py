@@ -1,6 +1,7 @@
 """The Python client against a real motionstyle-server on 127.0.0.1 (started here, any free
 port): registration, a whole file stylised, frames streamed as they arrive, NOT_FOUND
 recovery, and the server's errors as grpc.RpcError with its code and message."""
+import math
 import os
 import re
 import subprocess
@@ -95,6 +96,69 @@ class ServerTest(unittest.TestCase):
             self.assertEqual(frame.index, seen)
             seen += 1
         self.assertGreater(seen, 60)
+
+    def test_stylize_frames_in_quaternions(self):
+        # A game engine's frames: each joint's translation where it has position channels and
+        # its rotation as x y z w, converted here from the BVH's Euler channels.
+        def quaternion_frame(joints, values):
+            out, column = [], 0
+            for joint in joints:
+                translation, q = list(joint.offset), [0.0, 0.0, 0.0, 1.0]
+                for channel in joint.channels:
+                    v = values[column]
+                    column += 1
+                    axis = "XYZ".index(channel[0])
+                    if channel.endswith("position"):
+                        translation[axis] = v
+                        continue
+                    half = math.radians(v) / 2
+                    r = [0.0, 0.0, 0.0, math.cos(half)]
+                    r[axis] = math.sin(half)
+                    (x, y, z, w), (a, b, c, d) = q, r  # q * r, the channels in file order
+                    q = [w * a + x * d + y * c - z * b, w * b - x * c + y * d + z * a,
+                         w * c + x * b - y * a + z * d, w * d - x * a - y * b - z * c]
+                if any(ch.endswith("position") for ch in joint.channels):
+                    out += translation
+                if any(ch.endswith("rotation") for ch in joint.channels):
+                    out += q
+            return out
+
+        style = self.client.register_style(STYLE)
+        bvh = read_bvh(SOURCE)
+        frames = [quaternion_frame(bvh.joints, f) for f in bvh.frames[:120]]
+        rotating = sum(1 for j in bvh.joints if any(ch.endswith("rotation") for ch in j.channels))
+        positioned = sum(1 for j in bvh.joints if any(ch.endswith("position") for ch in j.channels))
+        per_frame = 4 * rotating + 3 * positioned
+        self.assertEqual(len(frames[0]), per_frame)
+        config = {"styles": [{"style_id": style.style_id}], "input_skeleton": motionstyle.skeleton_proto(bvh),
+                  "frame_format": "FRAME_FORMAT_QUATERNIONS"}
+        out = list(self.client.stylize_frames(frames, config, frames_per_message=8))
+        channels = list(self.client.stylize_frames(bvh.frames[:120], dict(config, frame_format="FRAME_FORMAT_CHANNELS"),
+                                                   frames_per_message=8))
+        self.assertEqual(len(out), len(channels))
+        self.assertGreater(len(out), 60)
+        for frame in out:
+            self.assertEqual(len(frame.values), per_frame)
+        # The same motion as the channels stream's, converted: translations to 1e-6, each
+        # quaternion a unit one and the same rotation (q or -q).
+        for a, b in zip(out[::10], channels[::10]):
+            expected, column = quaternion_frame(bvh.joints, b.values), 0
+            for joint in bvh.joints:
+                if any(ch.endswith("position") for ch in joint.channels):
+                    for k in range(3):
+                        self.assertAlmostEqual(a.values[column + k], expected[column + k], delta=1e-6)
+                    column += 3
+                if any(ch.endswith("rotation") for ch in joint.channels):
+                    q, e = a.values[column:column + 4], expected[column:column + 4]
+                    self.assertAlmostEqual(sum(v * v for v in q), 1, places=9)
+                    self.assertGreater(abs(sum(x * y for x, y in zip(q, e))), 1 - 1e-9, joint.name)
+                    column += 4
+        # Channel values where quaternions are expected: refused, saying what was expected.
+        with self.assertRaises(grpc.RpcError) as caught:
+            list(self.client.stylize_frames(bvh.frames[:8], config, frames_per_message=8))
+        self.assertEqual(caught.exception.code(), grpc.StatusCode.INVALID_ARGUMENT)
+        self.assertIn(f"expected {per_frame} values per frame", caught.exception.details())
+        self.assertIn("values in quaternions", caught.exception.details())
 
     def test_not_found_registers_again_and_retries(self):
         style = self.client.register_style(STYLE)

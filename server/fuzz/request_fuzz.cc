@@ -8,7 +8,7 @@
 //   0  protobuf: the rest is records [2-byte length][bytes]; the first is parsed as a
 //      RegisterStyleRequest, the others as the StylizeRequests of one stream
 //   1  a structured stream: a config (styles, weights, strength, flags, a skeleton that may
-//      be altered, rig options) and messages (frames of a real walk with values replaced,
+//      be altered, rig options, the frame format) and messages (frames of a real walk with values replaced,
 //      counts that lie, controls, a second config, empty ones) built from the bytes, so the
 //      fuzzer gets past parsing into the engine
 //   2  a structured registration: frames or BVH text of a real walk, altered
@@ -41,6 +41,7 @@
 #include "logging.h"
 #include "motionstyle/bvh.h"
 #include "motionstyle/feature_layout.h"
+#include "motionstyle/frame_format.h"
 #include "motionstyle/model_rig.h"
 #include "motionstyle/v1/style_service.grpc.pb.h"
 #include "server.h"
@@ -52,12 +53,20 @@ using namespace motionstyle;
 
 // The server, a stub on its in-process channel, two registered styles and a real walk in
 // the default channel layout; made once per process.
+// A clip's frames as flat values in one frame format.
+struct WireWalk {
+  std::vector<double> values;
+  int per_frame = 0;
+  int frames = 0;
+};
+
 struct Fixture {
   std::unique_ptr<server::StyleServer> server;
   std::unique_ptr<v1::StyleService::Stub> stub;
   std::vector<std::string> style_ids;
   Bvh walk;           // the default layout
   std::string walk_text;
+  WireWalk channels, quaternions;  // the walk's frames in each format
 };
 
 // The fixture cannot be made: say why and stop (not a finding of the fuzzer).
@@ -121,6 +130,19 @@ Fixture& TheFixture() {
     auto in_layout = BvhFromClip(*canonical, layout);
     if (!in_layout.ok()) Die(in_layout.status());
     f->walk = *std::move(in_layout);
+    for (FrameFormat format : {FrameFormat::kChannels, FrameFormat::kQuaternions}) {
+      FrameCodec codec(f->walk, format);
+      WireWalk& wire = format == FrameFormat::kChannels ? f->channels : f->quaternions;
+      wire.per_frame = codec.values_per_frame();
+      wire.frames = canonical->num_frames;
+      wire.values.resize(static_cast<std::size_t>(wire.frames) * wire.per_frame);
+      for (int frame = 0; frame < wire.frames; ++frame)
+        if (absl::Status s = codec.Encode(&canonical->rotation(frame, 0), &canonical->translation(frame, 0),
+                                          canonical->skeleton.offsets.data(), frame,
+                                          &wire.values[static_cast<std::size_t>(frame) * wire.per_frame]);
+            !s.ok())
+          Die(s);
+    }
     return f;
   }();
   return *fixture;
@@ -163,12 +185,13 @@ void FillRig(FuzzedDataProvider& data, v1::RigOptions* rig) {
 
 // `count` frames of the walk from `first` (wrapping), some values replaced, the count
 // sometimes not what the values say.
-v1::Frames SomeFrames(FuzzedDataProvider& data, const Bvh& walk, int first, int count) {
+v1::Frames SomeFrames(FuzzedDataProvider& data, const WireWalk& walk, int first, int count) {
   v1::Frames frames;
   frames.set_count(count);
-  const int channels = walk.num_channels();
-  for (int i = 0; i < count; ++i)
-    for (int c = 0; c < channels; ++c) frames.add_values(walk.motion((first + i) % walk.num_frames(), c));
+  for (int i = 0; i < count; ++i) {
+    const double* row = &walk.values[static_cast<std::size_t>((first + i) % walk.frames) * walk.per_frame];
+    frames.mutable_values()->Add(row, row + walk.per_frame);
+  }
   for (int k = data.ConsumeIntegralInRange<int>(0, 4); k > 0 && frames.values_size() > 0; --k)
     frames.set_values(data.ConsumeIntegralInRange<int>(0, frames.values_size() - 1), SomeDouble(data));
   if (data.ConsumeIntegralInRange<int>(0, 7) == 0) frames.set_count(data.ConsumeIntegralInRange<int>(-2, 300));
@@ -192,6 +215,11 @@ v1::StylizeConfig SomeConfig(FuzzedDataProvider& data, const Fixture& f) {
   config.set_no_standing_keeping(data.ConsumeBool());
   if (data.ConsumeBool()) config.set_max_warp_seconds(SomeDouble(data));
   if (data.ConsumeIntegralInRange<int>(0, 3) == 0) config.set_source_statistics_style_id(SomeStyleId(data, f));
+  switch (data.ConsumeIntegralInRange<int>(0, 7)) {
+    case 0: case 1: config.set_frame_format(v1::FRAME_FORMAT_QUATERNIONS); break;
+    case 2: config.set_frame_format(static_cast<v1::FrameFormat>(data.ConsumeIntegral<int>())); break;
+    default: break;
+  }
   if (data.ConsumeIntegralInRange<int>(0, 2) == 0) {
     // The model's own skeleton, renamed (another rig to retarget) or altered.
     v1::Skeleton* skeleton = config.mutable_input_skeleton();
@@ -264,7 +292,10 @@ void FuzzStream(FuzzedDataProvider& data, const Fixture& f) {
     switch (data.ConsumeIntegralInRange<int>(0, 9)) {
       case 0: case 1: case 2: case 3: case 4: {
         const int count = data.ConsumeIntegralInRange<int>(0, 24);
-        *request.mutable_frames() = SomeFrames(data, f.walk, frame, count);
+        // Mostly in the config's format, sometimes in the other.
+        const bool quaternions = (requests[0].config().frame_format() == v1::FRAME_FORMAT_QUATERNIONS) !=
+                                 (data.ConsumeIntegralInRange<int>(0, 7) == 0);
+        *request.mutable_frames() = SomeFrames(data, quaternions ? f.quaternions : f.channels, frame, count);
         frame += count;
         break;
       }
@@ -287,7 +318,7 @@ void FuzzRegistration(FuzzedDataProvider& data, const Fixture& f) {
   v1::RegisterStyleRequest request;
   if (data.ConsumeBool()) {
     const int count = data.ConsumeIntegralInRange<int>(0, 120);
-    *request.mutable_frames() = SomeFrames(data, f.walk, data.ConsumeIntegralInRange<int>(0, 119), count);
+    *request.mutable_frames() = SomeFrames(data, f.channels, data.ConsumeIntegralInRange<int>(0, 119), count);
   } else {
     std::string text = f.walk_text;
     for (int k = data.ConsumeIntegralInRange<int>(0, 6); k > 0; --k) {
