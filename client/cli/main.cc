@@ -2,7 +2,6 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
-#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -33,16 +32,20 @@ int Fail(const absl::Status& status) {
   return 1;
 }
 
-// --frame-format: the wire's values, BVH channels or translations and quaternions (frame_format.h).
-void AddFrameFormatOption(CLI::App* cmd, ms::FrameFormat* format) {
-  const std::map<std::string, ms::FrameFormat> names = {{"channels", ms::FrameFormat::kChannels},
-                                                       {"quaternions", ms::FrameFormat::kQuaternions}};
-  cmd->add_option("--frame-format", *format,
+// --frame-format: the wire's values, BVH channels or translations and quaternions
+// (frame_format.h), by FrameFormatName.
+void AddFrameFormatOption(CLI::App* cmd, std::string* name) {
+  cmd->add_option("--frame-format", *name,
                   "the frames' values on the wire: channels (BVH Euler channels) or quaternions (each joint's "
                   "translation where it has position channels and rotation as x y z w; the server converts no "
                   "Euler angles, so a frame costs it less)")
-      ->transform(CLI::CheckedTransformer(names))
-      ->default_str("channels");
+      ->check(CLI::IsMember({ms::FrameFormatName(ms::FrameFormat::kChannels),
+                             ms::FrameFormatName(ms::FrameFormat::kQuaternions)}))
+      ->capture_default_str();
+}
+ms::FrameFormat FrameFormatNamed(const std::string& name) {
+  return name == ms::FrameFormatName(ms::FrameFormat::kQuaternions) ? ms::FrameFormat::kQuaternions
+                                                                     : ms::FrameFormat::kChannels;
 }
 
 struct StylizeArgs {
@@ -52,7 +55,7 @@ struct StylizeArgs {
   std::optional<double> strength;
   bool realtime = false, rigid = false, low_latency = false, no_feet = false, no_gestures = false, no_standing = false;
   ms::cli::RigArgs rig;  // --map, --units, --up: how the server finds the roles of a rig that is not the model's
-  ms::FrameFormat frame_format = ms::FrameFormat::kChannels;
+  std::string frame_format = ms::FrameFormatName(ms::FrameFormat::kChannels);
 };
 
 void AddStreamOptions(CLI::App* cmd, StylizeArgs* a) {
@@ -102,7 +105,7 @@ int RunStylize(ms::Client& client, const StylizeArgs& a, const std::vector<doubl
   options.keep_gestures = !a.no_gestures;
   options.keep_standing = !a.no_standing;
   options.realtime = a.realtime;
-  options.frame_format = a.frame_format;
+  options.frame_format = FrameFormatNamed(a.frame_format);
   auto rig = ms::cli::ReadRigOptions(a.rig);
   if (!rig.ok()) return Fail(rig.status());
   options.input_rig = *std::move(rig);
@@ -215,7 +218,7 @@ int main(int argc, char** argv) {
   load->add_flag("--rigid", rigid, "no elastic stretching");
   load->add_flag("--low-latency", low_latency, "the server's low-latency mode");
   load->add_flag("--no-clean-feet", no_feet, "no foot-contact clean-up on the server");
-  ms::FrameFormat load_format = ms::FrameFormat::kChannels;
+  std::string load_format = ms::FrameFormatName(ms::FrameFormat::kChannels);
   AddFrameFormatOption(load, &load_format);
   std::string server_metrics;
   load->add_option("--server-metrics", server_metrics,
@@ -366,7 +369,7 @@ int main(int argc, char** argv) {
     lt.config.set_rigid(rigid);
     lt.config.set_low_latency(low_latency);
     lt.config.set_no_foot_cleanup(no_feet);
-    lt.config.set_frame_format(ms::FrameFormatToProto(load_format));
+    lt.config.set_frame_format(ms::FrameFormatToProto(FrameFormatNamed(load_format)));
     if (!ms::SameChannelLayout(model->skeleton(), clip)) *lt.config.mutable_input_skeleton() = ms::SkeletonProtoFromBvh(clip);
     auto ran = ms::cli::RunLoadTest(client, clip, fps, lt);
     if (!ran.ok()) return Fail(ran.status());

@@ -1,5 +1,5 @@
-// The protocol's skeleton, rig options, stances and frame formats <-> the engine's types, both ways: the one
-// conversion the server and the client share.
+// The protocol's skeleton, rig options, stances and frame formats <-> the engine's types, both
+// ways: the one conversion the server and the client share.
 #pragma once
 
 #include "absl/status/statusor.h"
