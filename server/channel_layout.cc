@@ -1,6 +1,5 @@
 #include "channel_layout.h"
 
-#include <cmath>
 #include <utility>
 
 #include "absl/strings/str_cat.h"

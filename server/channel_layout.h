@@ -54,7 +54,6 @@ class FrameDecoder {
   // INVALID_ARGUMENT for a layout ClipFromBvh refuses.
   static absl::StatusOr<FrameDecoder> Create(Bvh layout, double frame_rate,
                                              FrameFormat format = FrameFormat::kChannels);
-  int values_per_frame() const { return codec_.values_per_frame(); }
   // The message's frames, valid until the next call.
   absl::StatusOr<const Clip*> Decode(const v1::Frames& frames);
 

@@ -8,9 +8,10 @@
 //   0  protobuf: the rest is records [2-byte length][bytes]; the first is parsed as a
 //      RegisterStyleRequest, the others as the StylizeRequests of one stream
 //   1  a structured stream: a config (styles, weights, strength, flags, a skeleton that may
-//      be altered, rig options, the frame format) and messages (frames of a real walk with values replaced,
-//      counts that lie, controls, a second config, empty ones) built from the bytes, so the
-//      fuzzer gets past parsing into the engine
+//      be altered, rig options, the frame format) and messages (frames of a real walk, in
+//      the config's format or not, with values replaced, counts that lie, controls, a second
+//      config, empty ones) built from the bytes, so the fuzzer gets past parsing into the
+//      engine
 //   2  a structured registration: frames or BVH text of a real walk, altered
 //
 // Build and run (as .ci/run does; -rss_limit_mb bounds memory):
@@ -51,8 +52,6 @@ namespace {
 
 using namespace motionstyle;
 
-// The server, a stub on its in-process channel, two registered styles and a real walk in
-// the default channel layout; made once per process.
 // A clip's frames as flat values in one frame format.
 struct WireWalk {
   std::vector<double> values;
@@ -60,6 +59,8 @@ struct WireWalk {
   int frames = 0;
 };
 
+// The server, a stub on its in-process channel, two registered styles and a real walk in
+// the default channel layout; made once per process.
 struct Fixture {
   std::unique_ptr<server::StyleServer> server;
   std::unique_ptr<v1::StyleService::Stub> stub;
